@@ -1,0 +1,34 @@
+# Install rules: libraries, headers, CMake package (GimbalCal::imucal, GimbalCal::gimbal), pkg-config.
+include(CMakePackageConfigHelpers)
+set(GIMBALCAL_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/GimbalCal)
+
+install(TARGETS imucal gimbal EXPORT GimbalCalTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/libimucal/include/imucal
+                  ${PROJECT_BINARY_DIR}/libimucal/include/imucal
+                  ${PROJECT_SOURCE_DIR}/libgimbal/include/gimbal
+                  ${PROJECT_BINARY_DIR}/libgimbal/include/gimbal
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT GimbalCalTargets NAMESPACE GimbalCal:: DESTINATION ${GIMBALCAL_CMAKE_DIR})
+
+get_target_property(_imucal_type imucal TYPE)
+if(_imucal_type STREQUAL "STATIC_LIBRARY")
+  set(GIMBALCAL_STATIC ON)
+else()
+  set(GIMBALCAL_STATIC OFF)
+endif()
+configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/GimbalCalConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/GimbalCalConfig.cmake INSTALL_DESTINATION ${GIMBALCAL_CMAKE_DIR})
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/GimbalCalConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/GimbalCalConfig.cmake ${PROJECT_BINARY_DIR}/GimbalCalConfigVersion.cmake
+  DESTINATION ${GIMBALCAL_CMAKE_DIR})
+
+foreach(_pc imucal gimbal)
+  configure_file(${PROJECT_SOURCE_DIR}/cmake/gimbalcal-${_pc}.pc.in
+    ${PROJECT_BINARY_DIR}/gimbalcal-${_pc}.pc @ONLY)
+  install(FILES ${PROJECT_BINARY_DIR}/gimbalcal-${_pc}.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+endforeach()

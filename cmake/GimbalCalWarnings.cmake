@@ -1,0 +1,11 @@
+# Warnings and sanitizers for this project's own targets only (never global flags).
+function(gimbalcal_target_defaults target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow)
+  if(GIMBALCAL_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+  if(GIMBALCAL_SANITIZE)
+    target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  endif()
+endfunction()

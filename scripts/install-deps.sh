@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Installs the Debian packages gimbal-imucal needs, only those missing.
+# Idempotent: with everything present it does nothing and returns in well under a second.
+# Usage: scripts/install-deps.sh [--test]   (--test adds what the test suite needs)
+set -euo pipefail
+
+pkgs=(cmake ninja-build g++ pkgconf
+      libeigen3-dev libnlopt-cxx-dev libnlopt-dev nlohmann-json3-dev libfmt-dev libcli11-dev
+      libusb-1.0-0-dev linux-libc-dev
+      libgtest-dev libgmock-dev libbenchmark-dev)
+if [[ "${1:-}" == "--test" ]]; then
+  pkgs+=(python3)
+fi
+
+missing=()
+for p in "${pkgs[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+[[ ${#missing[@]} -eq 0 ]] && exit 0
+
+echo "install-deps: installing ${missing[*]}" >&2
+sudo_cmd=()
+[[ $(id -u) -ne 0 ]] && sudo_cmd=(sudo)
+export DEBIAN_FRONTEND=noninteractive
+"${sudo_cmd[@]}" apt-get update -qq
+"${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null

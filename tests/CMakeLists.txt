@@ -1,0 +1,43 @@
+# One test executable per library (plus the end-to-end system suite), each test discovered by CTest.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_library(gimbalcal_testsupport INTERFACE)
+target_include_directories(gimbalcal_testsupport INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(gimbalcal_testsupport INTERFACE
+  GIMBALCAL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  GIMBALCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  GIMBALCAL_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+
+function(gimbalcal_test_suite name dir label)
+  file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*_test.cpp)
+  if(NOT _srcs)
+    return()
+  endif()
+  add_executable(${name} ${_srcs})
+  target_link_libraries(${name} PRIVATE ${ARGN} gimbalcal_testsupport GTest::gtest GTest::gmock GTest::gtest_main)
+  gimbalcal_target_defaults(${name})
+  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+gimbalcal_test_suite(imucal_tests imucal unit GimbalCal::imucal)
+gimbalcal_test_suite(gimbal_tests gimbal unit GimbalCal::gimbal Threads::Threads)
+gimbalcal_test_suite(system_tests system system GimbalCal::gimbal)
+
+# The tools' behaviour as a user meets it (exit codes, messages, files): shell scripts.
+if(GIMBALCAL_BUILD_TOOLS)
+  file(GLOB _cli_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.sh)
+  foreach(_t ${_cli_tests})
+    get_filename_component(_n ${_t} NAME_WE)
+    add_test(NAME cli.${_n} COMMAND bash ${_t} ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+    set_tests_properties(cli.${_n} PROPERTIES LABELS system TIMEOUT 300)
+  endforeach()
+endif()
+
+# A consumer project built against the *installed* packages (CMake config and pkg-config).
+if(GIMBALCAL_INSTALL AND NOT GIMBALCAL_SANITIZE)
+  add_test(NAME install.consumer
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/consumer_test.sh
+            ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}/examples/consumer)
+  set_tests_properties(install.consumer PROPERTIES LABELS system TIMEOUT 600)
+endif()
