@@ -1,5 +1,5 @@
 #pragma once
-// A calibration result (../shared/spec/calibration-format.md) and its JSON I/O.
+// A calibration result (docs/spec/calibration-format.md) and its JSON I/O.
 
 #include <Eigen/Core>
 #include <filesystem>

@@ -1,5 +1,5 @@
 #pragma once
-// Gimbal reference kinematics, exactly as ../shared/spec/conventions.md defines them:
+// Gimbal reference kinematics, exactly as docs/spec/conventions.md defines them:
 // what a perfect sensor bolted to the inner rotor (frame S, "inner") measures.
 //
 // Frames: base W (z up), outer O (turns about W's x by θ_out, servo X), inner S
@@ -8,6 +8,7 @@
 // the fit can differentiate through it.
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>  // cross products
 #include <cmath>
 
 #include <imucal/rotation.hpp>

@@ -1,5 +1,5 @@
 #pragma once
-// Passive elementary rotations of ../shared/spec/conventions.md: each re-expresses
+// Passive elementary rotations of docs/spec/conventions.md: each re-expresses
 // a vector in the frame turned by `a` (rad) about the named axis, v_turned = R(a)·v.
 
 #include <Eigen/Core>

@@ -1,5 +1,5 @@
 #pragma once
-// The recorded run (../shared/spec/log-format.md) as a column table, and its
+// The recorded run (docs/spec/log-format.md) as a column table, and its
 // CSV reader/writer and Matlab/Octave export.
 //
 // Values are stored as double in the log's own units (deg, deg/s, raw counts, …);

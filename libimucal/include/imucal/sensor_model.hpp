@@ -1,6 +1,6 @@
 #pragma once
 // Sensor error models. Every model is reported in the canonical affine form of
-// ../shared/spec/conventions.md:
+// docs/spec/conventions.md:
 //
 //     x = M · y + b        y: raw counts (3), x: calibrated SI value in frame S
 //

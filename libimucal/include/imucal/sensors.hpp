@@ -1,5 +1,5 @@
 #pragma once
-// The IMU's 3-axis sensors as the run log names them (../shared/spec/log-format.md).
+// The IMU's 3-axis sensors as the run log names them (docs/spec/log-format.md).
 
 #include <array>
 #include <optional>

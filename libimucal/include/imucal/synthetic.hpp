@@ -1,0 +1,89 @@
+#pragma once
+// Synthetic runs: a known IMU on a simulated gimbal, for tests, benchmarks and
+// the demo. The one generator of the project: the virtual gimbal uses the same
+// sensor truth (SensorTruth) and forward model (simulate_raw).
+//
+// Truth motion: each axis follows a commanded rate schedule with an acceleration
+// limit (trapezoidal ramps, as a rate-controlled servo does), plus an optional
+// speed ripple. The encoders (EncoderModel) quantise the true angles; the IMU
+// samples the true kinematics at t + τ through each sensor's inverse affine map,
+// adds white noise and rounds and saturates to int16 counts.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <map>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <imucal/calibration.hpp>
+#include <imucal/encoder.hpp>
+#include <imucal/export.hpp>
+#include <imucal/run_log.hpp>
+#include <imucal/sensors.hpp>
+
+namespace imucal {
+
+// A sensor's true parameters and noise, in the canonical form `true = M·raw + b`.
+struct SensorTruth {
+  SensorKind kind = SensorKind::gyro;
+  AffineModel map;                                      // counts → SI (the truth to recover)
+  Eigen::Vector3d lever_arm_m = Eigen::Vector3d::Zero();  // accelerometers: position in S
+  double noise_sigma = 0.0;                             // white noise per sample, SI
+  double time_offset_s = 0.0;                           // τ
+  std::int32_t raw_min = -32768, raw_max = 32767;       // saturation, counts
+};
+
+// Forward model: true SI value → raw counts (inverse map, noise, round, saturate).
+IMUCAL_EXPORT Eigen::Vector3d simulate_raw(const SensorTruth& s, const Eigen::Vector3d& true_value,
+                                           std::mt19937_64& rng);
+
+// Datasheet-class truths (docs/spec/sensor-defaults.md), randomised per seed:
+// scale ±3 %, cross-axis ±2 %, mounting ±2°, offsets within the datasheets' spread,
+// accelerometers 4–5 cm from the gimbal centre.
+IMUCAL_EXPORT std::map<std::string, SensorTruth> default_imu_truth(std::uint64_t seed);
+
+// One segment of a rate schedule: both axes' commanded rates, held for duration_s.
+struct RateSegment {
+  double duration_s = 1.0;
+  double outer_rate_deg_s = 0.0;  // servo X
+  double inner_rate_deg_s = 0.0;  // servo Y
+};
+
+// A schedule whose rates reverse and change level on both axes, so every
+// parameter of the affine+lever-arm+tilt fit is excited. About `duration_s` long.
+IMUCAL_EXPORT std::vector<RateSegment> multi_rate_schedule(double duration_s = 90.0);
+
+struct SyntheticOptions {
+  double rate_hz = 250.0;
+  std::vector<RateSegment> schedule = multi_rate_schedule();
+  double max_accel_deg_s2 = 600.0;        // servo acceleration limit
+  double start_outer_deg = 0.0, start_inner_deg = 0.0;
+  double ripple_rel = 0.0;                // servo speed ripple, fraction of the rate
+  double ripple_hz = 3.7;
+  EncoderModel encoder_x, encoder_y;       // default: perfect 4096-count encoders
+  double servo_rate_noise_deg_s = 0.3;    // noise on x_w_meas / y_w_meas
+  std::map<std::string, SensorTruth> sensors = default_imu_truth(1);
+  Eigen::Vector2d base_tilt_rad = Eigen::Vector2d::Zero();
+  double gravity_m_s2 = 9.80665;
+  Eigen::Vector3d field_base_uT = Eigen::Vector3d(20.0, 0.0, -44.0);  // Earth field in W
+  double temperature_c = 25.0;
+  double imu_repeat_prob = 0.0;            // probability a row repeats the previous IMU sample
+  std::uint64_t seed = 1;
+
+  IMUCAL_EXPORT std::string validate() const;
+};
+
+struct SyntheticRun {
+  RunLog log;          // the run as gimbal-ctl would record it
+  Calibration truth;   // the true parameters, in the calibration-file form
+};
+
+// Throws std::invalid_argument when options.validate() fails.
+IMUCAL_EXPORT SyntheticRun generate_synthetic_run(const SyntheticOptions& options);
+
+// Encoder with a periodic error of `peak_deg` (once per revolution) and the spec's
+// 0.06° rms transition noise.
+IMUCAL_EXPORT EncoderModel realistic_encoder(double peak_deg, double phase_rad = 0.3);
+
+}  // namespace imucal

@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# imucal-fit as a user meets it: the main job on a synthetic run, exit codes,
+# and the messages for bad input. Usage: imucal_fit.sh BIN_DIR
+set -uo pipefail
+bin=$1
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fails=0
+check() {  # check NAME EXPECTED_RC ACTUAL_RC
+  if [[ $2 -ne $3 ]]; then echo "FAIL $1: exit $3, expected $2"; fails=$((fails + 1)); else echo "ok   $1"; fi
+}
+expect_text() {  # expect_text NAME FILE PATTERN
+  if grep -qE -- "$3" "$2"; then echo "ok   $1"; else echo "FAIL $1: no '$3' in:"; cat "$2"; fails=$((fails + 1)); fi
+}
+
+"$bin/imucal-synth" -o "$tmp/run.csv" --truth-out "$tmp/truth.json" --duration-s 60 --seed 4 2>"$tmp/synth.err"
+check "synth writes a run" 0 $?
+
+"$bin/imucal-fit" "$tmp/run.csv" -o "$tmp/cal.json" --truth "$tmp/truth.json" >"$tmp/out.txt" 2>"$tmp/err.txt"
+check "fit succeeds" 0 $?
+expect_text "table has every fitted sensor" "$tmp/out.txt" "^gyr2 "
+expect_text "table header names units" "$tmp/out.txt" "position\[mm\]"
+expect_text "truth comparison printed" "$tmp/out.txt" "errors against truth"
+expect_text "magnetometer skip is explained" "$tmp/err.txt" "comp: magnetometer"
+grep -q '"format": "imucal-calibration/1"' "$tmp/cal.json"
+check "calibration JSON written with its format tag" 0 $?
+
+# Accuracy through the tool, not only the library: every scale error under 1000 ppm.
+worst=$(awk '/errors against truth/{on=1; next} on && NF>=5 && $1 ~ /^(acc|gyr)/ {if ($2>m) m=$2} END{print m+0}' "$tmp/out.txt")
+awk -v w="$worst" 'BEGIN{exit !(w > 0 && w < 1000)}'
+check "worst scale error ${worst} ppm < 1000 ppm" 0 $?
+
+"$bin/imucal-fit" "$tmp/run.csv" -o - --format json -q >"$tmp/stdout.json" 2>"$tmp/quiet.err"
+check "-o - writes JSON to stdout" 0 $?
+[[ $(grep -c '"format"' "$tmp/stdout.json") -eq 1 && ! -s "$tmp/quiet.err" ]]
+check "-q keeps stderr empty, JSON printed once" 0 $?
+
+"$bin/imucal-fit" --bogus-flag "$tmp/run.csv" >/dev/null 2>&1
+check "unknown flag is a usage error" 2 $?
+"$bin/imucal-fit" "$tmp/missing.csv" >/dev/null 2>&1
+check "missing file is a usage error" 2 $?
+"$bin/imucal-fit" --help >"$tmp/help.txt" 2>&1
+check "--help exits 0" 0 $?
+"$bin/imucal-fit" fit --help >"$tmp/help.txt" 2>&1
+expect_text "--help shows examples" "$tmp/help.txt" "Examples:"
+expect_text "--help documents exit codes" "$tmp/help.txt" "3  the fit ran but its result is not usable"
+
+printf '# format: gimbal-log/1\nt,x_angle_meas,y_angle_meas,gyr1_x,gyr1_y,gyr1_z\n0,1,2,3,4,5\n0.004,1,abc,3,4,5\n0.008,1,2,3,4,5\n' >"$tmp/bad.csv"
+"$bin/imucal-fit" "$tmp/bad.csv" >/dev/null 2>"$tmp/bad.err"
+check "bad number is a data error" 1 $?
+expect_text "bad number names file:line and column" "$tmp/bad.err" "bad.csv:4.*y_angle_meas"
+
+head -c 2000 "$tmp/run.csv" | grep -v '^t,' >"$tmp/noheader.csv"
+"$bin/imucal-fit" "$tmp/noheader.csv" >/dev/null 2>"$tmp/nh.err"
+check "a log without the needed columns is a data error" 1 $?
+
+[[ $fails -eq 0 ]] && echo "imucal_fit.sh: all checks passed" || echo "imucal_fit.sh: $fails checks failed"
+exit $(( fails > 0 ))
