@@ -20,6 +20,18 @@
 
 namespace imucal {
 
+namespace detail {
+struct RunLogAccess;  // the reader fills a RunLog in bulk
+}  // namespace detail
+
+// A `# key: value` line that sat between data rows (e.g. a gap marked after a
+// reconnect): it precedes row `row` (0-based; rows() means after the last row).
+struct LogComment {
+  std::size_t row = 0;
+  std::string key;
+  std::string value;
+};
+
 class IMUCAL_EXPORT RunLog {
  public:
   using Column = std::vector<double>;
@@ -34,10 +46,13 @@ class IMUCAL_EXPORT RunLog {
   // Throws std::out_of_range naming the column when absent.
   const Column& at(std::string_view name) const;
 
-  // Adds (or replaces) a column; its length must equal rows() unless the log is
-  // still empty, in which case it sets rows(). Throws std::invalid_argument otherwise.
+  // Adds (or replaces) a column; its length must equal rows() unless the log has
+  // no other column, in which case it sets rows(). Throws std::invalid_argument
+  // otherwise, or for a name that cannot be written (empty, or holding ',', CR, LF,
+  // or leading/trailing blanks). The reference is valid until the next set().
   Column& set(std::string_view name, Column values);
-  // Appends one row; `values` are in column_names() order.
+  // Appends one row; `values` are in column_names() order. Throws
+  // std::invalid_argument when values.size() != columns().
   void append_row(std::span<const double> values);
   void reserve(std::size_t rows);
 
@@ -49,9 +64,13 @@ class IMUCAL_EXPORT RunLog {
   // `# key: value` metadata, in file order. Writers put `format` first.
   std::vector<std::pair<std::string, std::string>> metadata;
   std::string meta(std::string_view key) const;  // "" when absent
-  void set_meta(std::string_view key, std::string value);
+  void set_meta(std::string_view key, std::string value);  // replaces the first, else appends
+
+  // Metadata lines found between data rows, in file order (rows non-decreasing).
+  std::vector<LogComment> row_comments;
 
  private:
+  friend struct detail::RunLogAccess;
   std::vector<std::string> names_;
   std::vector<Column> data_;
   std::size_t rows_ = 0;
@@ -63,13 +82,19 @@ struct ReadLogOptions {
 };
 
 struct ReadLogReport {
-  std::size_t lines_read = 0;
+  std::size_t lines_read = 0;  // physical lines in the file
   std::vector<std::string> warnings;  // e.g. "run.csv:15002: truncated last line skipped"
 };
 
 // Tolerant reader: comments/metadata, any column order, unknown columns kept,
-// empty fields, CRLF, wrapped angles. Errors name file, line, column and what was
-// expected. A truncated last line is reported in `report` and skipped, not fatal.
+// empty fields, CRLF, blanks around fields, wrapped angles. Errors are
+// Errc::parse_error naming file and line, with the field's 1-based index, column
+// name and what was expected in the message, e.g.
+//   run.csv:17: column 5 (x_angle_meas): expected a number, got "abc"
+// (Error::column stays 0: the field index is not a character column.) Text "nan" or
+// "inf" is an error: an empty field is the way to say "no value". A truncated last
+// line (fewer fields, or no line end and an unparsable number) is skipped with a
+// warning in `report`, not fatal; Errc::io_error when the file cannot be read.
 IMUCAL_EXPORT Result<RunLog> read_run_log(const std::filesystem::path& path,
                                           const ReadLogOptions& options = {},
                                           ReadLogReport* report = nullptr);
@@ -78,14 +103,22 @@ IMUCAL_EXPORT Result<RunLog> parse_run_log(std::string_view text, std::string_vi
                                            const ReadLogOptions& options = {},
                                            ReadLogReport* report = nullptr);
 
-// Exact writer: `# format: gimbal-log/1` first, then the other metadata, the
-// header, and one line per row; known columns in log-format.md order, then the
-// rest; NaN written as an empty field; numbers with enough digits to round-trip.
+// Exact writer: `# format: gimbal-log/1` first, then the other metadata (any
+// `format` entry of `log.metadata` is replaced), the header, and one `\n`-ended line
+// per row, row_comments before their rows; known columns in log-format.md order,
+// then the rest in log order; NaN written as an empty field; numbers as the
+// shortest text that reads back bit-exactly (integers without ".0").
+// ±Inf cannot be written: write_run_log returns Errc::invalid_data, format_run_log
+// throws std::invalid_argument. Metadata keys must be non-empty without blanks or
+// ':'; keys and values must not hold CR/LF (std::invalid_argument otherwise).
 IMUCAL_EXPORT Result<void> write_run_log(const std::filesystem::path& path, const RunLog& log);
 IMUCAL_EXPORT std::string format_run_log(const RunLog& log);
 
 // Streaming writer for recorders (libgimbal's gimbal-ctl): the same text as
-// write_run_log, row by row. Not thread-safe; one writer per file.
+// write_run_log, row by row, buffered in memory (64 KiB) and written with write(2).
+// Not thread-safe; one writer per file. write_row/write_comment on a closed writer
+// throw std::logic_error; a row of the wrong size throws std::invalid_argument; an
+// Inf value returns Errc::invalid_data (nothing written); OS failures Errc::io_error.
 class IMUCAL_EXPORT RunLogWriter {
  public:
   RunLogWriter();
@@ -110,13 +143,17 @@ class IMUCAL_EXPORT RunLogWriter {
   std::unique_ptr<Impl> impl_;
 };
 
-// Matlab/Octave script creating t, x_*, y_*, IMU_Acc1 (N×3), … (log-format.md).
+// Matlab/Octave script creating t, x_*, y_*, IMU_Acc1 (N×3), … (log-format.md):
+// the data as one numeric matrix literal sliced into the named arrays, so Octave's
+// run('file.m') parses it quickly; missing values and absent columns are NaN;
+// metadata as `%` comments; ±Inf as Inf. Errc::io_error on OS failure.
 IMUCAL_EXPORT Result<void> write_matlab(const std::filesystem::path& path, const RunLog& log);
 
 // The canonical column order of log-format.md.
 IMUCAL_EXPORT std::span<const std::string_view> standard_columns() noexcept;
 
-// Unwraps a degree angle sequence in place (jumps > 180° are wraps). NaNs are skipped.
+// Unwraps a degree angle sequence in place (jumps > 180° between consecutive
+// finite samples are wraps, removed by whole turns). NaNs are kept and skipped.
 IMUCAL_EXPORT void unwrap_deg(std::vector<double>& angle_deg);
 
 }  // namespace imucal

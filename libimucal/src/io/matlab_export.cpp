@@ -1,0 +1,134 @@
+// Matlab/Octave export (log-format.md). The data go in as ONE numeric matrix
+// literal, sliced afterwards: Octave parses a literal of plain numbers far faster
+// than thousands of separate assignments or per-array literals.
+
+#include <imucal/run_log.hpp>
+
+#include "file_io.hpp"
+#include "run_log_text.hpp"
+
+namespace imucal {
+
+namespace {
+
+struct MatlabArray {
+  std::string_view name;
+  std::vector<std::string_view> columns;  // 1 → N×1, 3 → N×3
+};
+
+const std::vector<MatlabArray>& matlab_arrays() {
+  static const std::vector<MatlabArray> kArrays = {
+      {"t", {"t"}},
+      {"x_control_mode", {"x_control_mode"}},
+      {"x_w_ref", {"x_w_ref"}},
+      {"x_angle_ref", {"x_angle_ref"}},
+      {"x_w_meas", {"x_w_meas"}},
+      {"x_angle_meas", {"x_angle_meas"}},
+      {"y_control_mode", {"y_control_mode"}},
+      {"y_w_ref", {"y_w_ref"}},
+      {"y_angle_ref", {"y_angle_ref"}},
+      {"y_w_meas", {"y_w_meas"}},
+      {"y_angle_meas", {"y_angle_meas"}},
+      {"IMU_Acc1", {"acc1_x", "acc1_y", "acc1_z"}},
+      {"IMU_Acc2", {"acc2_x", "acc2_y", "acc2_z"}},
+      {"IMU_Comp", {"comp_x", "comp_y", "comp_z"}},
+      {"IMU_Gyr1", {"gyr1_x", "gyr1_y", "gyr1_z"}},
+      {"IMU_Gyr2", {"gyr2_x", "gyr2_y", "gyr2_z"}},
+      {"IMU_data_index", {"imu_data_index"}},
+      {"IMU_L3G4200D_temp", {"temp_l3g4200d"}},
+      {"IMU_MPU6050_temp", {"temp_mpu6050"}},
+      {"IMU_SentDataSetNum", {"imu_sent_data_set_num"}},
+      {"IMU_abs_p_temp", {"abs_p_temp"}},
+      {"IMU_diff_p_temp", {"diff_p_temp"}},
+      {"IMU_abs_p", {"abs_p"}},
+      {"IMU_diff_p", {"diff_p"}},
+  };
+  return kArrays;
+}
+
+// Servo current and PWM are not in the lab's original list; exported only when recorded.
+constexpr std::string_view kOptionalArrays[] = {"x_current", "x_pwm", "y_current", "y_pwm"};
+
+std::string one_line(std::string_view s) {
+  std::string out(s);
+  for (char& c : out)
+    if (c == '\n' || c == '\r') c = ' ';
+  return out;
+}
+
+}  // namespace
+
+Result<void> write_matlab(const std::filesystem::path& path, const RunLog& log) {
+  constexpr std::string_view kData = "gimbal_log_data_";
+  constexpr std::string_view kRows = "gimbal_log_rows_";
+
+  // Matrix columns: every exported log column that is present, in array order.
+  std::vector<const RunLog::Column*> columns;
+  std::string slices;
+  auto add_slice = [&](std::string_view array, const std::vector<std::string_view>& cols) {
+    std::vector<std::size_t> index;  // 1-based matrix column, 0 = absent
+    for (auto c : cols) {
+      if (const auto* data = log.find(c)) {
+        columns.push_back(data);
+        index.push_back(columns.size());
+      } else {
+        index.push_back(0);
+      }
+    }
+    slices += array;
+    slices += " = ";
+    if (cols.size() == 1) {
+      if (index[0])
+        slices += std::string(kData) + "(:," + std::to_string(index[0]) + ");\n";
+      else
+        slices += "NaN(" + std::string(kRows) + ",1);\n";
+      return;
+    }
+    slices += '[';
+    for (std::size_t k = 0; k < index.size(); ++k) {
+      if (k) slices += ", ";
+      if (index[k])
+        slices += std::string(kData) + "(:," + std::to_string(index[k]) + ")";
+      else
+        slices += "NaN(" + std::string(kRows) + ",1)";
+    }
+    slices += "];\n";
+  };
+  for (const auto& a : matlab_arrays()) add_slice(a.name, a.columns);
+  for (auto name : kOptionalArrays)
+    if (log.has(name)) add_slice(name, {name});
+
+  std::string out;
+  out.reserve(1024 + log.rows() * (columns.size() + 1) * 10);
+  out += "% Run log (";
+  out += detail::kLogFormat;
+  out += ") exported by libimucal. run() this file in Matlab or GNU Octave to create\n"
+         "% t, x_*, y_*, IMU_* as in log-format.md; missing values are NaN.\n";
+  for (const auto& [k, v] : log.metadata)
+    if (k != "format") out += "% " + one_line(k) + ": " + one_line(v) + "\n";
+  out += std::string(kRows) + " = " + std::to_string(log.rows()) + ";\n";
+  out += kData;
+  if (log.rows() == 0 || columns.empty()) {
+    out += " = zeros(" + std::string(kRows) + "," + std::to_string(columns.size()) + ");\n";
+  } else {
+    out += " = [\n";
+    for (std::size_t r = 0; r < log.rows(); ++r) {
+      for (std::size_t k = 0; k < columns.size(); ++k) {
+        if (k) out.push_back(',');
+        const double v = (*columns[k])[r];
+        if (!detail::append_number(out, v, "NaN")) out += v > 0 ? "Inf" : "-Inf";
+      }
+      out.push_back('\n');
+    }
+    out += "];\n";
+  }
+  out += slices;
+  out += "clear ";
+  out += kData;
+  out += ' ';
+  out += kRows;
+  out += ";\n";
+  return detail::write_whole_file(path, out);
+}
+
+}  // namespace imucal
