@@ -226,6 +226,10 @@ Result<Calibration> CalReader::read(std::string_view text) {
     if (auto p = what.find(": ", what.find("column")); p != std::string::npos)
       what = what.substr(p + 2);
     return fail(Errc::parse_error, "invalid JSON: " + what, file_, line, column);
+  } catch (const Json::exception& e) {  // e.g. out_of_range 406: number overflow
+    std::string what = e.what();
+    if (auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
+    return fail(Errc::parse_error, "invalid JSON: " + what, file_);
   }
   if (!root.is_object()) return bad("", "expected a JSON object at the top level" + got(root));
   if (auto r = check_format(root); !r) return std::unexpected(r.error());
