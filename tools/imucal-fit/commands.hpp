@@ -1,0 +1,17 @@
+#pragma once
+// imucal-fit's subcommands. Each lives in its own <name>_cmd.cpp and registers
+// itself with add_<name>_command(); main.cpp lists them and dispatches.
+
+#include <CLI/CLI.hpp>
+#include <functional>
+
+namespace imucal_fit {
+
+struct Command {
+  CLI::App* app = nullptr;    // the parsed subcommand
+  std::function<int()> run;   // returns the process exit code
+};
+
+Command add_fit_command(CLI::App& parent);
+
+}  // namespace imucal_fit

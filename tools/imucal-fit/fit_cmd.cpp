@@ -1,0 +1,136 @@
+// imucal-fit fit: calibrate an IMU's sensors from a recorded gimbal run.
+// Thin: arguments → imucal::FitOptions → imucal::fit_calibration → print.
+
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <imucal/calibration.hpp>
+#include <imucal/fit.hpp>
+#include <imucal/run_log.hpp>
+#include <string>
+#include <memory>
+#include <vector>
+
+#include "cli.hpp"
+#include "commands.hpp"
+
+namespace imucal_fit {
+
+namespace {
+
+struct Args {
+  std::vector<std::string> logs;
+  std::string output;
+  std::string truth;
+  std::vector<std::string> sensors;
+  std::string rate_source = "encoder";
+  std::string format = "text";
+  double gravity = imucal::kStandardGravity;
+  double trim_start_s = 0, trim_end_s = 0;
+  bool no_tilt = false;
+  bool quiet = false, verbose = false;
+};
+
+int run_fit(const Args& a) {
+  imucal::FitOptions o;
+  o.sensors = a.sensors;
+  o.gravity_m_s2 = a.gravity;
+  o.fit_base_tilt = !a.no_tilt;
+  o.trim_start_s = a.trim_start_s;
+  o.trim_end_s = a.trim_end_s;
+  o.reference.rate_source = *imucal::parse_rate_source(a.rate_source);
+  if (a.verbose) o.log = [](std::string_view s) { fmt::print(stderr, "imucal-fit: {}\n", s); };
+  if (const auto err = o.validate(); !err.empty()) {
+    fmt::print(stderr, "imucal-fit: {}\n", err);
+    return cli::kUsage;
+  }
+  if (a.logs.size() != 1) {
+    fmt::print(stderr, "imucal-fit: fitting several logs together is not supported yet; give one RUN.csv\n");
+    return cli::kUsage;
+  }
+  imucal::ReadLogReport report;
+  auto log = imucal::read_run_log(a.logs[0], {}, &report);
+  if (!log) {
+    fmt::print(stderr, "imucal-fit: {}\n", log.error().what());
+    return cli::kRuntimeFailure;
+  }
+  if (!a.quiet)
+    for (const auto& w : report.warnings) fmt::print(stderr, "imucal-fit: warning: {}\n", w);
+  if (!a.quiet) fmt::print(stderr, "imucal-fit: {}: {} rows, sensors: {}\n", a.logs[0], log->rows(), fmt::join(log->sensors(), " "));
+
+  auto result = imucal::fit_calibration(*log, o);
+  if (!result) {
+    fmt::print(stderr, "imucal-fit: {}: {}\n", a.logs[0], result.error().what());
+    return cli::kRuntimeFailure;
+  }
+  const auto& summary = result->summary;
+  if (!a.quiet) {
+    fmt::print(stderr, "imucal-fit: {}\n", summary.brief());
+    for (const auto& w : summary.warnings) fmt::print(stderr, "imucal-fit: warning: {}\n", w);
+  }
+  if (!summary.usable()) {
+    fmt::print(stderr, "imucal-fit: the fit is not usable ({}); no calibration written\n",
+               imucal::to_string(summary.termination));
+    return cli::kFitNotUsable;
+  }
+  if (!a.output.empty()) {
+    if (a.output == "-") {
+      std::fputs(imucal::format_calibration(result->calibration).c_str(), stdout);
+    } else if (auto w = imucal::write_calibration(a.output, result->calibration); !w) {
+      fmt::print(stderr, "imucal-fit: {}\n", w.error().what());
+      return cli::kRuntimeFailure;
+    } else if (!a.quiet) {
+      fmt::print(stderr, "imucal-fit: wrote {}\n", a.output);
+    }
+  }
+  if (a.format == "json") {
+    if (a.output != "-") std::fputs(imucal::format_calibration(result->calibration).c_str(), stdout);
+  } else {
+    std::fputs(imucal::calibration_table(result->calibration).c_str(), stdout);
+  }
+  if (!a.truth.empty()) {
+    auto truth = imucal::read_calibration(a.truth);
+    if (!truth) {
+      fmt::print(stderr, "imucal-fit: {}\n", truth.error().what());
+      return cli::kRuntimeFailure;
+    }
+    std::fputs(("\n" + imucal::truth_comparison_table(result->calibration, *truth)).c_str(), stdout);
+  }
+  return cli::kOk;
+}
+
+}  // namespace
+
+Command add_fit_command(CLI::App& parent) {
+  auto a = std::make_shared<Args>();
+  auto* fit = parent.add_subcommand("fit", "Fit every sensor in a run log (the default subcommand)");
+  fit->add_option("logs", a->logs, "Run log(s) in the gimbal-log/1 CSV format")->required()->check(CLI::ExistingFile);
+  fit->add_option("-o,--output", a->output, "Write the calibration JSON here ('-' for stdout)");
+  fit->add_option("--sensors", a->sensors, "Sensors to fit (default: every gyro and accelerometer in the log)")
+      ->delimiter(',')
+      ->check(CLI::IsMember({"acc1", "acc2", "gyr1", "gyr2", "comp"}));
+  fit->add_option("--gravity", a->gravity, "Local gravity, m/s^2")->capture_default_str()->check(CLI::PositiveNumber);
+  fit->add_flag("--no-tilt", a->no_tilt, "Assume a level base instead of estimating its tilt");
+  fit->add_option("--rate-source", a->rate_source, "Reference rates from the encoder angles or the servos' measured rates")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"encoder", "servo"}));
+  fit->add_option("--trim-start-s", a->trim_start_s, "Ignore the first seconds of the run")->check(CLI::NonNegativeNumber);
+  fit->add_option("--trim-end-s", a->trim_end_s, "Ignore the last seconds of the run")->check(CLI::NonNegativeNumber);
+  fit->add_option("--truth", a->truth, "A calibration JSON with the true parameters (simulator): print the errors")
+      ->check(CLI::ExistingFile);
+  fit->add_option("--format", a->format, "What stdout gets: the parameter table (text) or the calibration JSON")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"text", "json"}));
+  fit->add_flag("-q,--quiet", a->quiet, "No progress or warnings on stderr");
+  fit->add_flag("-v,--verbose", a->verbose, "More diagnostics on stderr");
+  fit->footer(
+      "Examples:\n"
+      "  imucal-fit run.csv -o cal.json\n"
+      "  imucal-fit run.csv --sensors gyr1,acc1 --gravity 9.8086 -o cal.json\n"
+      "  imucal-fit run.csv --truth truth.json      # simulator runs: errors against the truth\n\n" +
+      cli::exit_codes_help(true, false));
+
+  return {fit, [a] { return run_fit(*a); }};
+}
+
+}  // namespace imucal_fit
