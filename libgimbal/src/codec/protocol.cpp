@@ -1,0 +1,119 @@
+#include <gimbal/protocol.hpp>
+
+#include <array>
+#include <utility>
+
+namespace gimbal {
+
+namespace {
+
+template <class E, std::size_t N>
+std::string_view name_of(const std::array<std::pair<E, std::string_view>, N>& table, E v) noexcept {
+  for (const auto& [e, name] : table)
+    if (e == v) return name;
+  return "unknown";
+}
+
+template <class E, std::size_t N>
+std::optional<E> value_of(const std::array<std::pair<E, std::string_view>, N>& table,
+                          std::string_view s) noexcept {
+  for (const auto& [e, name] : table)
+    if (name == s) return e;
+  return std::nullopt;
+}
+
+constexpr std::array<std::pair<ServoId, std::string_view>, 2> kServoIds{{
+    {ServoId::x, "x"},
+    {ServoId::y, "y"},
+}};
+constexpr std::array<std::pair<ControlMode, std::string_view>, 4> kControlModes{{
+    {ControlMode::none, "none"},
+    {ControlMode::angle, "angle"},
+    {ControlMode::rate, "rate"},
+    {ControlMode::pwm, "pwm"},
+}};
+constexpr std::array<std::pair<TelemetryMode, std::string_view>, 3> kTelemetryModes{{
+    {TelemetryMode::full, "full"},
+    {TelemetryMode::reduced, "reduced"},
+    {TelemetryMode::off, "off"},
+}};
+constexpr std::array<std::pair<ControllerLoop, std::string_view>, 2> kLoops{{
+    {ControllerLoop::angle, "angle"},
+    {ControllerLoop::rate, "rate"},
+}};
+constexpr std::array<std::pair<AckStatus, std::string_view>, 5> kAckStatuses{{
+    {AckStatus::ok, "ok"},
+    {AckStatus::bad_length, "bad_length"},
+    {AckStatus::bad_value, "bad_value"},
+    {AckStatus::unsupported, "unsupported"},
+    {AckStatus::busy, "busy"},
+}};
+constexpr std::array<std::pair<MessageType, std::string_view>, 14> kMessageTypes{{
+    {MessageType::hello, "hello"},
+    {MessageType::link_config, "link_config"},
+    {MessageType::reference, "reference"},
+    {MessageType::controller_params, "controller_params"},
+    {MessageType::imu_calibration_chunk, "imu_calibration_chunk"},
+    {MessageType::imu_calibration_commit, "imu_calibration_commit"},
+    {MessageType::square_wave_test, "square_wave_test"},
+    {MessageType::gateway_info, "gateway_info"},
+    {MessageType::ack, "ack"},
+    {MessageType::gateway_status, "gateway_status"},
+    {MessageType::servo_x_telemetry, "servo_x_telemetry"},
+    {MessageType::servo_y_telemetry, "servo_y_telemetry"},
+    {MessageType::imu_data, "imu_data"},
+    {MessageType::reduced_sample, "reduced_sample"},
+}};
+
+}  // namespace
+
+std::string_view to_string(ServoId v) noexcept { return name_of(kServoIds, v); }
+std::string_view to_string(ControlMode v) noexcept { return name_of(kControlModes, v); }
+std::string_view to_string(TelemetryMode v) noexcept { return name_of(kTelemetryModes, v); }
+std::string_view to_string(ControllerLoop v) noexcept { return name_of(kLoops, v); }
+std::string_view to_string(AckStatus v) noexcept { return name_of(kAckStatuses, v); }
+std::string_view to_string(MessageType v) noexcept { return name_of(kMessageTypes, v); }
+
+std::optional<ServoId> parse_servo_id(std::string_view s) noexcept { return value_of(kServoIds, s); }
+std::optional<ControlMode> parse_control_mode(std::string_view s) noexcept { return value_of(kControlModes, s); }
+std::optional<TelemetryMode> parse_telemetry_mode(std::string_view s) noexcept {
+  return value_of(kTelemetryModes, s);
+}
+std::optional<ControllerLoop> parse_controller_loop(std::string_view s) noexcept { return value_of(kLoops, s); }
+std::optional<AckStatus> parse_ack_status(std::string_view s) noexcept { return value_of(kAckStatuses, s); }
+std::optional<MessageType> parse_message_type(std::string_view s) noexcept {
+  return value_of(kMessageTypes, s);
+}
+
+std::optional<MessageType> message_type_from_byte(std::uint8_t b) noexcept {
+  for (const auto& [e, name] : kMessageTypes)
+    if (static_cast<std::uint8_t>(e) == b) return e;
+  return std::nullopt;
+}
+
+MessageType message_type(const Message& m) noexcept {
+  struct Visitor {
+    MessageType operator()(const Hello&) const noexcept { return MessageType::hello; }
+    MessageType operator()(const LinkConfig&) const noexcept { return MessageType::link_config; }
+    MessageType operator()(const Reference&) const noexcept { return MessageType::reference; }
+    MessageType operator()(const ControllerParams&) const noexcept { return MessageType::controller_params; }
+    MessageType operator()(const ImuCalibrationChunk&) const noexcept {
+      return MessageType::imu_calibration_chunk;
+    }
+    MessageType operator()(const ImuCalibrationCommit&) const noexcept {
+      return MessageType::imu_calibration_commit;
+    }
+    MessageType operator()(const SquareWaveTest&) const noexcept { return MessageType::square_wave_test; }
+    MessageType operator()(const GatewayInfo&) const noexcept { return MessageType::gateway_info; }
+    MessageType operator()(const Ack&) const noexcept { return MessageType::ack; }
+    MessageType operator()(const GatewayStatus&) const noexcept { return MessageType::gateway_status; }
+    MessageType operator()(const ServoTelemetry& t) const noexcept {
+      return t.servo == ServoId::y ? MessageType::servo_y_telemetry : MessageType::servo_x_telemetry;
+    }
+    MessageType operator()(const ImuData&) const noexcept { return MessageType::imu_data; }
+    MessageType operator()(const ReducedSample&) const noexcept { return MessageType::reduced_sample; }
+  };
+  return std::visit(Visitor{}, m);
+}
+
+}  // namespace gimbal
