@@ -322,4 +322,10 @@ constexpr std::optional<std::size_t> payload_size(MessageType t) noexcept {
   return std::nullopt;
 }
 
+// The gateway's reduced-mode rule in one place: servo X's sample as the time base,
+// the latest Y and IMU samples beside it; rates rounded to 0.1 deg/s and times
+// saturated to the int16 range (see ReducedSample).
+GIMBAL_EXPORT ReducedSample make_reduced_sample(const ServoTelemetry& x, const ServoTelemetry& y,
+                                                const ImuData& imu) noexcept;
+
 }  // namespace gimbal

@@ -29,6 +29,31 @@ constexpr auto kCrcTable = make_crc_table();
 
 constexpr std::uint16_t kNoSeq = 0x100;
 
+// A known type must have its own length, so a false sync in noise is usually
+// rejected at once instead of holding back the frames behind it until `len`
+// bytes have arrived. Unknown types may have any length up to the maximum.
+constexpr std::array<std::uint8_t, 256> make_length_table() {
+  std::array<std::uint8_t, 256> t{};
+  for (unsigned b = 0; b < 256; ++b) {
+    t[b] = 0xFF;  // any length
+    for (auto type : {MessageType::hello, MessageType::link_config, MessageType::reference,
+                      MessageType::controller_params, MessageType::imu_calibration_commit,
+                      MessageType::square_wave_test, MessageType::gateway_info, MessageType::ack,
+                      MessageType::gateway_status, MessageType::servo_x_telemetry,
+                      MessageType::servo_y_telemetry, MessageType::imu_data, MessageType::reduced_sample})
+      if (static_cast<std::uint8_t>(type) == b) t[b] = static_cast<std::uint8_t>(*payload_size(type));
+  }
+  return t;
+}
+constexpr auto kLengthOfType = make_length_table();
+
+constexpr bool length_plausible(std::uint8_t type, std::size_t len) noexcept {
+  if (len > kMaxPayloadBytes) return false;
+  if (type == static_cast<std::uint8_t>(MessageType::imu_calibration_chunk))
+    return len > 5 && len <= *payload_size(MessageType::imu_calibration_chunk);
+  return kLengthOfType[type] == 0xFF || kLengthOfType[type] == len;
+}
+
 struct PayloadWriter {
   LeWriter& w;
   void operator()(const Hello&) const {}
@@ -390,7 +415,7 @@ std::size_t FrameDecoder::scan(const std::uint8_t* p, std::size_t n, Thunk thunk
     }
     if (avail < kFrameHeaderBytes) break;
     const std::size_t len = p[i + 5];
-    if (p[i + 2] != kProtocolVersion || len > kMaxPayloadBytes) {
+    if (p[i + 2] != kProtocolVersion || !length_plausible(p[i + 3], len)) {
       ++stats_.header_errors;
       ++stats_.corrupt;
       ++stats_.bytes_discarded;

@@ -3,6 +3,8 @@
 #include <array>
 #include <utility>
 
+#include <gimbal/units.hpp>
+
 namespace gimbal {
 
 namespace {
@@ -114,6 +116,32 @@ MessageType message_type(const Message& m) noexcept {
     MessageType operator()(const ReducedSample&) const noexcept { return MessageType::reduced_sample; }
   };
   return std::visit(Visitor{}, m);
+}
+
+ReducedSample make_reduced_sample(const ServoTelemetry& x, const ServoTelemetry& y,
+                                  const ImuData& imu) noexcept {
+  auto dt_us = [&](std::uint32_t t) {
+    // Modular difference, so a clock wrap between the two samples is harmless.
+    const auto d = static_cast<std::int32_t>(t - x.t_gateway_us);
+    return units::round_saturate<std::int16_t>(static_cast<double>(d));
+  };
+  ReducedSample r;
+  r.t_gateway_us = x.t_gateway_us;
+  r.x_sample_seq = x.state.sample_seq;
+  r.y_sample_seq = y.state.sample_seq;
+  r.y_dt_us = dt_us(y.t_gateway_us);
+  r.x_position_ticks = x.state.position_ticks;
+  r.y_position_ticks = y.state.position_ticks;
+  r.x_rate_ddeg_s = units::mdeg_s_to_ddeg_s(x.state.rate_mdeg_s);
+  r.y_rate_ddeg_s = units::mdeg_s_to_ddeg_s(y.state.rate_mdeg_s);
+  r.imu_data_index = imu.sample.data_index;
+  r.imu_dt_us = dt_us(imu.t_gateway_us);
+  r.gyr1_lsb = imu.sample.gyr1_lsb;
+  r.gyr2_lsb = imu.sample.gyr2_lsb;
+  r.acc1_lsb = imu.sample.acc1_lsb;
+  r.acc2_lsb = imu.sample.acc2_lsb;
+  r.comp_lsb = imu.sample.comp_lsb;
+  return r;
 }
 
 }  // namespace gimbal
