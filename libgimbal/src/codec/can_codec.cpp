@@ -291,8 +291,9 @@ bool ChunkAssembler::push(std::uint8_t chunk, const CanFrame& f) noexcept {
     seq_lo_ = seq_lo;
     t_first_ns_ = f.t_ns;
   } else if (next_ != chunk || seq_lo != seq_lo_) {
+    const bool same_sample = next_ != 0 && seq_lo == seq_lo_;
     abandon();
-    if (!orphan_ || orphan_seq_lo_ != seq_lo) ++stats_.incomplete;
+    if (!same_sample && (!orphan_ || orphan_seq_lo_ != seq_lo)) ++stats_.incomplete;
     orphan_ = true;
     orphan_seq_lo_ = seq_lo;
     return false;
