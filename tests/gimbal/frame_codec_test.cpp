@@ -332,6 +332,14 @@ TEST(FrameDecoder, RefusesReentrantFeedFromItsHandler) {
   EXPECT_EQ(feed_all(d, encode(Hello{}, 1)).size(), 1u);
 }
 
+TEST(FrameDecoder, AcceptsAConstHandler) {
+  FrameDecoder d;
+  int calls = 0;
+  const auto handler = [&calls](const FrameView&) { ++calls; };
+  d.feed(encode(Hello{}, 0), handler);
+  EXPECT_EQ(calls, 1);
+}
+
 TEST(FrameEncoder, CountsSequencePerType) {
   FrameEncoder e;
   FrameBuffer buf{};

@@ -107,8 +107,9 @@ class GIMBAL_EXPORT FrameDecoder {
   // Calls `on_frame(const FrameView&)` for every complete, intact frame, in order.
   template <class F>
   void feed(std::span<const std::uint8_t> bytes, F&& on_frame) {
-    auto thunk = [](void* ctx, const FrameView& f) { (*static_cast<std::remove_reference_t<F>*>(ctx))(f); };
-    feed_impl(bytes, thunk, static_cast<void*>(std::addressof(on_frame)));
+    using Fn = std::remove_reference_t<F>;
+    auto thunk = [](void* ctx, const FrameView& f) { (*static_cast<Fn*>(ctx))(f); };
+    feed_impl(bytes, thunk, const_cast<void*>(static_cast<const void*>(std::addressof(on_frame))));
   }
 
   const DecoderStats& stats() const noexcept { return stats_; }
