@@ -494,6 +494,49 @@ TEST(FourierEstimator, RippleAtTheRotationFrequencyAliasesIntoHarmonicOne) {
   EXPECT_GT(err, 0.3) << "the ripple should have been absorbed into the table";
 }
 
+// Without ripple or wander the Fourier table is exact up to the reading's own
+// quantisation (0.0254° rms), while the seed's stays above it: resampling each
+// revolution uniformly in time indexes its table by the true angle, not the reading,
+// which costs ≈ e·de/dθ (≈ 0.02–0.03° rms for this 2° error).
+TEST(Estimators, CleanRunShowsTheSeedsIndexingBias) {
+  const EncoderModel enc = misaligned_encoder();
+  RunSpec spec;
+  spec.ripple_fraction = 0;
+  spec.walk_rate_std_deg_s = 0;
+  const SyntheticRun run = make_run(enc, spec);
+  auto fourier = imucal::estimate_lut_fourier(run.t_s, run.angle_deg);
+  auto seed = imucal::estimate_lut_seed(run.t_s, run.angle_deg);
+  ASSERT_TRUE(fourier && seed);
+  const double quantisation = kDegPerCount / std::sqrt(12.0);
+  const double f = compensated_error_rms_deg(enc, fourier->lut, false);
+  const double s = compensated_error_rms_deg(enc, seed->lut, false);
+  std::printf("clean run: fourier %.4f deg, seed %.4f deg, quantisation floor %.4f deg\n", f, s, quantisation);
+  EXPECT_LE(f, quantisation + 0.002);
+  EXPECT_GE(std::sqrt(s * s - quantisation * quantisation), 0.015);
+}
+
+// A ripple between harmonics 1 and 2 (0.27 Hz, 0.53° of angle) leaks into them over
+// a 60 s run; the Hann taper suppresses the leakage.
+TEST(FourierEstimator, TaperSuppressesLeakageOfNearbyRipple) {
+  const EncoderModel enc = misaligned_encoder();
+  RunSpec spec;
+  spec.ripple_hz = 0.27;
+  spec.walk_rate_std_deg_s = 0;
+  const SyntheticRun run = make_run(enc, spec);
+  EncoderLutOptions plain;
+  plain.leakage_taper = false;
+  auto tapered = imucal::estimate_lut_fourier(run.t_s, run.angle_deg);
+  auto untapered = imucal::estimate_lut_fourier(run.t_s, run.angle_deg, plain);
+  auto seed = imucal::estimate_lut_seed(run.t_s, run.angle_deg);
+  ASSERT_TRUE(tapered && untapered && seed);
+  const double a = compensated_error_rms_deg(enc, tapered->lut, false);
+  const double b = compensated_error_rms_deg(enc, untapered->lut, false);
+  std::printf("ripple at 0.27 Hz: fourier with taper %.4f deg, without %.4f deg, seed %.4f deg\n", a, b,
+              compensated_error_rms_deg(enc, seed->lut, false));
+  EXPECT_LE(a, 0.03);
+  EXPECT_LT(a, b);
+}
+
 TEST(SeedEstimator, DisturbedRevolutionIsDroppedByTheMatchRule) {
   const EncoderModel enc = misaligned_encoder();
   SyntheticRun run = make_run(enc, {});
