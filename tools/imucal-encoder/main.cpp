@@ -1,0 +1,155 @@
+// imucal-encoder: the encoder's error-compensation table from a constant-rate run.
+// Thin: read the run log → EncoderLutOptions → estimate_lut_* → write files, print
+// the side-by-side summary (docs/encoder-compensation.md).
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <imucal/encoder_lut.hpp>
+#include <imucal/run_log.hpp>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "cli.hpp"
+
+namespace {
+
+int runtime_error(const imucal::Error& e) {
+  std::fprintf(stderr, "imucal-encoder: %s\n", e.what().c_str());
+  return cli::kRuntimeFailure;
+}
+
+int usage_error(const std::string& what) {
+  std::fprintf(stderr, "imucal-encoder: %s\nRun with --help for more information.\n", what.c_str());
+  return cli::kUsage;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "Estimates the servo encoder's periodic error from a constant-rate run and writes the\n"
+      "correction table (CSV for imucal-fit, C header for the servo firmware).\n"
+      "The summary (stdout) puts the uncorrected run and each estimator side by side."};
+  app.set_version_flag("--version", GIMBALCAL_VERSION);
+  std::string run_path, axis, estimator_name = "both", lut_out, header_out, stats_out, check_lut, symbol;
+  int harmonics = imucal::EncoderLutOptions{}.harmonics;
+  double from_s = -std::numeric_limits<double>::infinity(), to_s = std::numeric_limits<double>::infinity();
+  bool full = false;
+  app.add_option("RUN", run_path, "run log (CSV, log-format.md) of one axis turning at a constant rate")
+      ->required();
+  app.add_option("--axis", axis, "which servo: x (outer) or y (inner)")->required()->check(CLI::IsMember({"x", "y"}));
+  app.add_option("--estimator", estimator_name,
+                 "seed (the 2013 procedure), fourier (all samples, robust) or both; with both the\n"
+                 "fourier table is written and the seed one only compared")
+      ->check(CLI::IsMember({"seed", "fourier", "both"}))
+      ->capture_default_str();
+  app.add_option("--harmonics", harmonics, "Fourier harmonics K")->check(CLI::Range(1, 64))->capture_default_str();
+  app.add_option("--lut-out", lut_out, "write the table as CSV (4096 rows: count, counts, deg)");
+  app.add_option("--header-out", header_out, "write the table as a C header with an int16_t array");
+  app.add_option("--symbol", symbol, "C array name in the header (default encoder_lut_<axis>)");
+  app.add_option("--stats-out", stats_out, "write the seed estimator's per-revolution statistics (CSV)");
+  app.add_option("--check-lut", check_lut, "also evaluate this table (CSV) on the run, e.g. on a second run");
+  app.add_option("--from-s", from_s, "use only rows with t ≥ this (cut the spin-up), s");
+  app.add_option("--to-s", to_s, "use only rows with t ≤ this (cut the stop), s");
+  app.add_flag("--full", full, "print remaining harmonics, the Fourier fit and the revolution table");
+  app.footer(
+      "Examples:\n"
+      "  imucal-encoder run-x.csv --axis x --lut-out lut-x.csv --header-out lut_x.h\n"
+      "  imucal-encoder run-x.csv --axis x --estimator seed --stats-out revs.csv --lut-out seed-x.csv --full\n"
+      "  imucal-encoder run-x-2.csv --axis x --from-s 5 --estimator fourier --check-lut lut-x.csv\n\n" +
+      cli::exit_codes_help(false, false));
+  if (const int rc = cli::parse(app, argc, argv); rc >= 0) return rc;
+
+  const auto estimator = imucal::parse_lut_estimator(estimator_name);
+  const bool want_seed = estimator_name != "fourier";
+  const bool want_fourier = estimator_name != "seed";
+  if (!stats_out.empty() && !want_seed) return usage_error("--stats-out needs --estimator seed or both");
+  if (lut_out.empty() && header_out.empty() && check_lut.empty())
+    return usage_error("nothing to do: give --lut-out, --header-out or --check-lut");
+  if (symbol.empty()) symbol = "encoder_lut_" + axis;
+  imucal::LutHeaderOptions header_options;
+  header_options.symbol = symbol;
+  if (const std::string why = header_options.validate(); !why.empty()) return usage_error("--symbol: " + why);
+  imucal::EncoderLutOptions options;
+  options.harmonics = harmonics;
+  if (const std::string why = options.validate(); !why.empty()) return usage_error(why);
+
+  imucal::ReadLogOptions read_options;
+  read_options.unwrap_angles = false;  // the estimators unwrap, and must see the raw readings
+  auto log = imucal::read_run_log(run_path, read_options);
+  if (!log) return runtime_error(log.error());
+  const std::string angle_column = axis + "_angle_meas";
+  const auto* t = log->find("t");
+  const auto* angle = log->find(angle_column);
+  if (!t || !angle)
+    return runtime_error({imucal::Errc::invalid_data,
+                          fmt::format("the log has no '{}' column", t ? angle_column : std::string("t")),
+                          run_path});
+
+  if (!(from_s < to_s)) return usage_error("--from-s must be below --to-s");
+  std::vector<double> t_cut, angle_cut;
+  for (std::size_t i = 0; i < t->size(); ++i)
+    if ((*t)[i] >= from_s && (*t)[i] <= to_s) {
+      t_cut.push_back((*t)[i]);
+      angle_cut.push_back((*angle)[i]);
+    }
+  t = &t_cut;
+  angle = &angle_cut;
+
+  std::optional<imucal::EncoderLut> checked;
+  if (!check_lut.empty()) {
+    auto lut = imucal::read_lut_csv(check_lut);
+    if (!lut) return runtime_error(lut.error());
+    checked = std::move(*lut);
+  }
+
+  std::vector<imucal::EncoderLutEstimate> estimates;
+  auto add = [&](auto estimate) -> std::optional<imucal::Error> {
+    auto est = estimate(*t, *angle, options);
+    if (!est) return est.error();
+    estimates.push_back(std::move(*est));
+    return std::nullopt;
+  };
+  if (want_seed)
+    if (auto e = add(&imucal::estimate_lut_seed)) return runtime_error(*e);
+  if (want_fourier)
+    if (auto e = add(&imucal::estimate_lut_fourier)) return runtime_error(*e);
+
+  auto summary = imucal::summarize_encoder_luts(*t, *angle, estimates, options);
+  if (!summary) return runtime_error(summary.error());
+  if (checked) {
+    auto ev = imucal::evaluate_lut(*t, *angle, &*checked, std::filesystem::path(check_lut).filename().string(),
+                                   options);
+    if (!ev) return runtime_error(ev.error());
+    summary->columns.push_back(std::move(*ev));
+  }
+
+  // The table written: the chosen estimator's, the Fourier one when both ran.
+  imucal::EncoderLut* chosen = nullptr;
+  for (auto& e : estimates)
+    if (!estimator || e.estimator == *estimator || e.estimator == imucal::LutEstimator::fourier) chosen = &e.lut;
+  if (chosen) {
+    auto provenance = chosen->provenance();
+    provenance.source_run = std::filesystem::path(run_path).filename().string();
+    provenance.axis = axis;
+    chosen->set_provenance(std::move(provenance));
+    if (!lut_out.empty())
+      if (auto r = imucal::write_lut_csv(lut_out, *chosen); !r) return runtime_error(r.error());
+    if (!header_out.empty())
+      if (auto r = imucal::write_lut_c_header(header_out, *chosen, header_options); !r) return runtime_error(r.error());
+  }
+  if (!stats_out.empty())
+    if (auto r = imucal::write_revolution_stats_csv(stats_out, summary->revolutions_seed); !r)
+      return runtime_error(r.error());
+
+  const std::string text = full ? summary->full() : summary->brief();
+  std::fwrite(text.data(), 1, text.size(), stdout);
+  for (const auto& e : estimates)
+    if (!e.converged)
+      std::fprintf(stderr, "imucal-encoder: warning: the %s fit stopped after %d iterations without converging\n",
+                   std::string(imucal::to_string(e.estimator)).c_str(), e.iterations);
+  return cli::kOk;
+}
