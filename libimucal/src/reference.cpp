@@ -55,6 +55,8 @@ Result<Motion> reference_motion(const RunLog& log, const ReferenceOptions& optio
     return fail(Errc::invalid_data, "too few rows with time and both encoder angles (" +
                                         std::to_string(m.t_s.size()) + ")");
 
+  if (options.encoder_lut_x) apply_lut_to_angles(outer_rad, *options.encoder_lut_x);
+  if (options.encoder_lut_y) apply_lut_to_angles(inner_rad, *options.encoder_lut_y);
   // Idempotent on unwrapped angles; logs built in memory may still be wrapped.
   unwrap_deg(outer_rad);
   unwrap_deg(inner_rad);

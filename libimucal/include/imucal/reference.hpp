@@ -3,12 +3,14 @@
 // axes (encoder, unwrapped) and their rates and accelerations, per log row —
 // the input of the reference kinematics (kinematics.hpp).
 
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include <imucal/differentiator.hpp>
+#include <imucal/encoder_lut.hpp>
 #include <imucal/error.hpp>
 #include <imucal/export.hpp>
 #include <imucal/kinematics.hpp>
@@ -27,6 +29,9 @@ IMUCAL_EXPORT std::optional<RateSource> parse_rate_source(std::string_view s) no
 struct ReferenceOptions {
   RateSource rate_source = RateSource::encoder;
   DifferentiatorOptions differentiator;
+  // Encoder lookup tables (encoder_lut.hpp) applied to x_angle_meas / y_angle_meas
+  // before anything else, as the servo firmware would; null = none.
+  std::shared_ptr<const EncoderLut> encoder_lut_x, encoder_lut_y;
   IMUCAL_EXPORT std::string validate() const;
 };
 
