@@ -1,0 +1,7 @@
+#include <gimbal/byte_stream.hpp>
+
+namespace gimbal {
+
+ByteStream::~ByteStream() = default;
+
+}  // namespace gimbal
