@@ -119,7 +119,7 @@ TEST(DeviceUri, SocketCanUriReportsAKernelWithoutCan) {
   auto bus = gimbal::open_frame_bus(*parse_device_uri("socketcan:can0"));
   ASSERT_FALSE(bus);
   EXPECT_EQ(bus.error().code, Errc::unavailable);
-  EXPECT_NE(bus.error().message.find("AF_CAN"), std::string::npos);
+  EXPECT_NE(bus.error().message.find("SocketCAN unavailable"), std::string::npos) << bus.error().message;
 }
 
 }  // namespace

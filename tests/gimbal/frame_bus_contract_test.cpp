@@ -51,7 +51,7 @@ struct MemoryCanLink {
 struct SocketCanLink {
   std::optional<std::string> open() {
     if (auto probe = gimbal::socketcan_probe(); !probe)
-      return "this kernel has no AF_CAN (" + probe.error().message + ")";
+      return probe.error().message;  // "SocketCAN unavailable: this kernel has no AF_CAN support …"
     const char* name = std::getenv("GIMBAL_TEST_CAN");
     if (!name || !*name) return "set GIMBAL_TEST_CAN=<interface> (e.g. vcan0) to run against a real CAN interface";
     for (auto& e : ends) {

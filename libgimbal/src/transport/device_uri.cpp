@@ -118,7 +118,9 @@ std::string to_string(const DeviceUri& u) {
 
 Result<std::string> resolve_ftdi_tty(std::string_view serial, const UsbEnumerateOptions& usb) {
   auto gateways = enumerate_gateways(usb);
-  if (!gateways) return std::unexpected(gateways.error());
+  if (!gateways)
+    return imucal::fail(gateways.error().code,
+                        fmt::format("cannot look up FTDI gateway {}: {}", serial, gateways.error().message));
   std::string seen;
   for (const UsbGateway& g : *gateways) {
     if (g.serial == serial) {

@@ -78,7 +78,13 @@ Result<std::unique_ptr<SerialPort>> SerialPort::open(const std::string& path, co
   const int fd = ::open(path.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
   if (fd < 0) {
     const int err = errno;
-    return imucal::fail(err == ENOENT ? Errc::unavailable : Errc::io_error, detail::errno_text("open", err), path);
+    if (err == ENOENT || err == ENODEV || err == ENXIO)
+      return imucal::fail(Errc::unavailable, detail::errno_text("open (no such device: unplugged?)", err), path);
+    if (err == EBUSY)
+      return imucal::fail(Errc::io_error, detail::errno_text("open (held exclusively by another program)", err), path);
+    if (err == EACCES)
+      return imucal::fail(Errc::io_error, detail::errno_text("open (is the user in the dialout group?)", err), path);
+    return imucal::fail(Errc::io_error, detail::errno_text("open", err), path);
   }
   // From here the Impl owns fd and closes it on every error path.
   auto impl = std::make_unique<Impl>(fd, path, options.baud);
