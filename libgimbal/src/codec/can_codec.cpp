@@ -1,5 +1,7 @@
 #include <gimbal/can_codec.hpp>
 
+#include "enum_names.hpp"
+
 #include <cstring>
 #include <stdexcept>
 #include <utility>
@@ -46,20 +48,8 @@ constexpr std::array<std::pair<CanMessageKind, std::string_view>, 8> kCanKinds{{
     {CanMessageKind::imu_calibration_ack, "imu_calibration_ack"},
 }};
 
-template <class E, std::size_t N>
-std::string_view name_of(const std::array<std::pair<E, std::string_view>, N>& table, E v) noexcept {
-  for (const auto& [e, name] : table)
-    if (e == v) return name;
-  return "unknown";
-}
-
-template <class E, std::size_t N>
-std::optional<E> value_of(const std::array<std::pair<E, std::string_view>, N>& table,
-                          std::string_view s) noexcept {
-  for (const auto& [e, name] : table)
-    if (name == s) return e;
-  return std::nullopt;
-}
+using detail::name_of;
+using detail::value_of;
 
 std::uint32_t servo_index(ServoId s) {
   const auto i = static_cast<std::uint32_t>(s);

@@ -1,5 +1,7 @@
 #include <gimbal/protocol.hpp>
 
+#include "enum_names.hpp"
+
 #include <array>
 #include <utility>
 
@@ -9,20 +11,8 @@ namespace gimbal {
 
 namespace {
 
-template <class E, std::size_t N>
-std::string_view name_of(const std::array<std::pair<E, std::string_view>, N>& table, E v) noexcept {
-  for (const auto& [e, name] : table)
-    if (e == v) return name;
-  return "unknown";
-}
-
-template <class E, std::size_t N>
-std::optional<E> value_of(const std::array<std::pair<E, std::string_view>, N>& table,
-                          std::string_view s) noexcept {
-  for (const auto& [e, name] : table)
-    if (name == s) return e;
-  return std::nullopt;
-}
+using detail::name_of;
+using detail::value_of;
 
 constexpr std::array<std::pair<ServoId, std::string_view>, 2> kServoIds{{
     {ServoId::x, "x"},
