@@ -18,6 +18,7 @@ option(GIMBALCAL_WITH_SOCKETCAN   "Build the SocketCAN transport"  ON)
 option(GIMBALCAL_WITH_LIBUSB      "Build the libusb gateway enumeration" ON)
 option(GIMBALCAL_WERROR           "Treat warnings as errors"       OFF)
 option(GIMBALCAL_SANITIZE         "Build with AddressSanitizer + UBSan" OFF)
+option(GIMBALCAL_BUILD_FUZZERS    "Build libFuzzer targets (clang; instruments every target)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 include(GimbalCalWarnings)

@@ -8,4 +8,14 @@ function(gimbalcal_target_defaults target)
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
   endif()
+  if(GIMBALCAL_BUILD_FUZZERS)
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  endif()
+  # clang 16-18 implement what libstdc++ 12's <expected> needs (P0848) but do not
+  # advertise it; without this std::expected is missing under clang.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang" AND CMAKE_CXX_COMPILER_VERSION VERSION_GREATER_EQUAL 16
+     AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 19)
+    target_compile_options(${target} PUBLIC -Wno-builtin-macro-redefined -U__cpp_concepts -D__cpp_concepts=202002L)
+  endif()
 endfunction()

@@ -24,6 +24,8 @@ gimbalcal_test_suite(imucal_tests imucal unit GimbalCal::imucal)
 gimbalcal_test_suite(gimbal_tests gimbal unit GimbalCal::gimbal Threads::Threads)
 gimbalcal_test_suite(system_tests system system GimbalCal::gimbal)
 
+add_subdirectory(fuzz)
+
 # The tools' behaviour as a user meets it (exit codes, messages, files): shell scripts.
 if(GIMBALCAL_BUILD_TOOLS)
   file(GLOB _cli_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.sh)

@@ -1,0 +1,17 @@
+// Fuzz target: the CSV run-log reader (hand-edited lab files reach it).
+#include <cstddef>
+#include <cstdint>
+#include <imucal/run_log.hpp>
+#include <string_view>
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const std::string_view text(reinterpret_cast<const char*>(data), size);
+  imucal::ReadLogReport report;
+  auto log = imucal::parse_run_log(text, "fuzz.csv", {}, &report);
+  if (log) {
+    // What was read must survive the exact writer and read back to the same shape.
+    auto again = imucal::parse_run_log(imucal::format_run_log(*log), "again.csv", {.unwrap_angles = false});
+    if (!again || again->rows() != log->rows() || again->columns() != log->columns()) __builtin_trap();
+  }
+  return 0;
+}
