@@ -9,7 +9,8 @@ pkgs=(cmake ninja-build g++ pkgconf
       libusb-1.0-0-dev linux-libc-dev
       libgtest-dev libgmock-dev libbenchmark-dev)
 if [[ "${1:-}" == "--test" ]]; then
-  pkgs+=(python3)
+  # octave: loads the Matlab export in tests/imucal/matlab_octave_test.cpp (skipped without it).
+  pkgs+=(python3 octave)
 fi
 
 missing=()

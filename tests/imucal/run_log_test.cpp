@@ -527,7 +527,7 @@ TEST(RunLogWriter, UnwritablePathIsAnIoError) {
 
 // ------------------------------------------------------------------ Matlab
 
-TEST(WriteMatlab, OneMatrixLiteralSlicedIntoNamedArrays) {
+TEST(WriteMatlab, RowTextScannedOnceAndSlicedIntoNamedArrays) {
   RunLog log;
   log.set("t", {0, 0.004});
   log.set("x_angle_meas", {1.5, 2});
@@ -544,7 +544,9 @@ TEST(WriteMatlab, OneMatrixLiteralSlicedIntoNamedArrays) {
   EXPECT_THAT(m, HasSubstr("% rate_hz: 250\n"));
   EXPECT_THAT(m, HasSubstr("gimbal_log_rows_ = 2;\n"));
   // Matrix columns: t, x_angle_meas, acc1_x..z, gyr1_x, x_current.
-  EXPECT_THAT(m, HasSubstr("gimbal_log_data_ = [\n0,1.5,1,2,3,7,0.25\n0.004,2,4,5,NaN,8,0.5\n];\n"));
+  EXPECT_THAT(m, HasSubstr("gimbal_log_text_ = {\n'0 1.5 1 2 3 7 0.25 '\n'0.004 2 4 5 NaN 8 0.5 '\n};\n"
+                           "gimbal_log_data_ = reshape(sscanf([gimbal_log_text_{:}], '%f'), 7, []).';\n"
+                           "clear gimbal_log_text_;\n"));
   EXPECT_THAT(m, HasSubstr("t = gimbal_log_data_(:,1);\n"));
   EXPECT_THAT(m, HasSubstr("x_angle_meas = gimbal_log_data_(:,2);\n"));
   EXPECT_THAT(m, HasSubstr("x_w_ref = NaN(gimbal_log_rows_,1);\n"));

@@ -144,8 +144,9 @@ class IMUCAL_EXPORT RunLogWriter {
 };
 
 // Matlab/Octave script creating t, x_*, y_*, IMU_Acc1 (N×3), … (log-format.md):
-// the data as one numeric matrix literal sliced into the named arrays, so Octave's
-// run('file.m') parses it quickly; missing values and absent columns are NaN;
+// the rows as one cell array of text lines, converted by a single sscanf and
+// sliced into the named arrays, so Octave's run('file.m') stays fast (a numeric
+// matrix literal is ~4x slower to parse); missing values and absent columns are NaN;
 // metadata as `%` comments; ±Inf as Inf. Errc::io_error on OS failure.
 IMUCAL_EXPORT Result<void> write_matlab(const std::filesystem::path& path, const RunLog& log);
 
