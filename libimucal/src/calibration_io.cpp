@@ -339,10 +339,9 @@ Json to_json(const Calibration& c) {
 // and each sensor always open one member per line.
 void pretty(const Json& j, std::string& out, std::size_t indent, std::size_t used,
             std::size_t depth) {
-  const std::string flat = j.dump(-1, ' ', false);
   const bool structured = (j.is_object() || j.is_array()) && !j.empty();
   const bool must_break = j.is_object() && depth < 3;
-  // dump(-1) has no blanks after ',' and ':'; the one-line form adds them.
+  // nlohmann's compact dump has no blanks after ',' and ':'; this one-line form has.
   auto one_line = [](const Json& v, auto&& self) -> std::string {
     if (v.is_array()) {
       std::string s = "[";
@@ -361,7 +360,7 @@ void pretty(const Json& j, std::string& out, std::size_t indent, std::size_t use
     return v.dump();
   };
   if (!structured) {
-    out += flat;
+    out += j.dump();
     return;
   }
   const std::string line = one_line(j, one_line);

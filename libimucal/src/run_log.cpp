@@ -115,12 +115,14 @@ void unwrap_deg(std::vector<double>& angle_deg) {
   for (double& a : angle_deg) {
     if (std::isnan(a)) continue;
     if (!std::isnan(prev_raw)) {
+      // Wrapped values never step a full turn, so a step of 360° or more is not a
+      // wrap (already unwrapped data across a gap, or a glitch): leave it. This also
+      // makes unwrapping its own output a no-op, so read→write→read is exact.
       const double step = a - prev_raw;
-      // Whole turns only: a wrapped encoder jumps by ~360°; keep the rest.
-      if (step > 180.0)
-        offset_deg -= 360.0 * std::ceil((step - 180.0) / 360.0);
-      else if (step < -180.0)
-        offset_deg += 360.0 * std::ceil((-step - 180.0) / 360.0);
+      if (step > 180.0 && step < 360.0)
+        offset_deg -= 360.0;
+      else if (step < -180.0 && step > -360.0)
+        offset_deg += 360.0;
     }
     prev_raw = a;
     if (offset_deg != 0.0) a += offset_deg;

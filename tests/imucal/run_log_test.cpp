@@ -128,6 +128,19 @@ TEST(UnwrapDeg, RemovesWholeTurnsAndSkipsNaN) {
   EXPECT_THAT(half, ElementsAre(0, 180, 0));
 }
 
+TEST(UnwrapDeg, KeepsStepsOfAFullTurnOrMoreAndIsIdempotent) {
+  // Already unwrapped, with a 2.5-turn jump across a gap: not wrapped data, kept.
+  std::vector<double> a = {10, 20, 920, 930, 1e75, 5};
+  unwrap_deg(a);
+  EXPECT_THAT(a, ElementsAre(10, 20, 920, 930, 1e75, 5));
+  std::vector<double> w = {350, 10, 30, 350, 200, 100};
+  unwrap_deg(w);
+  EXPECT_THAT(w, ElementsAre(350, 370, 390, 350, 200, 100));
+  std::vector<double> again = w;
+  unwrap_deg(again);
+  EXPECT_EQ(again, w);
+}
+
 // ------------------------------------------------------------------ reader
 
 TEST(ParseRunLog, ReadsMetadataHeaderAndRows) {
@@ -506,6 +519,11 @@ TEST(RunLogWriter, MisuseIsAContractViolation) {
   EXPECT_THROW((void)w.write_row(row), std::logic_error);
   EXPECT_THROW((void)w.open(temp_path("dup.csv"), {}, {"t", "t"}), std::invalid_argument);
   EXPECT_THROW((void)w.open(temp_path("hash.csv"), {}, {"#t"}), std::invalid_argument);
+  EXPECT_THROW((void)w.open(temp_path("num.csv"), {}, {"1.5", "a"}), std::invalid_argument);
+  {
+    RunLogWriter ok;  // '#' or a number is only ambiguous as the first header field
+    EXPECT_TRUE(ok.open(temp_path("later.csv"), {}, {"t", "#a", "2"}));
+  }
   ASSERT_TRUE(w.open(temp_path("misuse.csv"), {}, {"t", "a"}));
   EXPECT_THROW((void)w.write_row(row), std::invalid_argument);
   EXPECT_THROW((void)w.write_comment("a key", "v"), std::invalid_argument);

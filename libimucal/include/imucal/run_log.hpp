@@ -153,8 +153,10 @@ IMUCAL_EXPORT Result<void> write_matlab(const std::filesystem::path& path, const
 // The canonical column order of log-format.md.
 IMUCAL_EXPORT std::span<const std::string_view> standard_columns() noexcept;
 
-// Unwraps a degree angle sequence in place (jumps > 180° between consecutive
-// finite samples are wraps, removed by whole turns). NaNs are kept and skipped.
+// Unwraps a degree angle sequence in place: a step between consecutive finite
+// samples of more than 180° and less than 360° is a wrap and is removed by one
+// turn; steps of a full turn or more cannot come from wrapped values and are kept.
+// NaNs are kept and skipped. Unwrapping an unwrapped sequence changes nothing.
 IMUCAL_EXPORT void unwrap_deg(std::vector<double>& angle_deg);
 
 }  // namespace imucal

@@ -34,6 +34,8 @@ bool all_space(std::string_view s) {
 // `# key: value` → (key, value); plain comments → nullopt.
 std::optional<std::pair<std::string, std::string>> parse_meta(std::string_view line) {
   line = trim(line.substr(1));
+  // A CR inside the line cannot be written back; treat such a line as a plain comment.
+  if (line.find('\r') != std::string_view::npos) return std::nullopt;
   const auto colon = line.find(':');
   if (colon == std::string_view::npos) return std::nullopt;
   const std::string_view key = trim(line.substr(0, colon));
@@ -116,6 +118,8 @@ Result<void> Reader::parse_header(const Line& line) {
     const std::string_view name = trim(rest.substr(0, comma));
     const std::string where = "column " + std::to_string(c);
     if (name.empty()) return error(line.number, where + ": empty column name in the header");
+    if (name.find('\r') != std::string_view::npos)
+      return error(line.number, where + ": column name holds a carriage return");
     if (c == 1 && detail::parses_as_number(name))
       return error(line.number, "expected a header line of column names, got " + quote(name) +
                                     " (a data line?)");

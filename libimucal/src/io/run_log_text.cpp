@@ -31,7 +31,8 @@ bool parses_as_number(std::string_view s) {
   return !s.empty() && r.ec == std::errc() && r.ptr == s.data() + s.size();
 }
 
-void check_column_names(const std::vector<std::string>& names) {
+void check_column_names(const std::vector<std::string>& names,
+                        const std::vector<std::size_t>& order) {
   if (names.empty()) throw std::invalid_argument("run log: no columns to write");
   std::unordered_set<std::string_view> seen;
   for (const auto& n : names) {
@@ -42,10 +43,14 @@ void check_column_names(const std::vector<std::string>& names) {
     if (n.find_first_of(",\r\n") != std::string::npos) bad("holds ',', CR or LF");
     if (n.front() == ' ' || n.front() == '\t' || n.back() == ' ' || n.back() == '\t')
       bad("has leading or trailing blanks");
-    if (n.front() == '#') bad("starts with '#'");
-    if (parses_as_number(n)) bad("is a number");
     if (!seen.insert(n).second) bad("appears twice");
   }
+  // Only the header's first field decides whether a line is a comment or data.
+  const std::string& first = names[order.at(0)];
+  if (first.front() == '#')
+    throw std::invalid_argument("run log: first column name \"" + first + "\" starts with '#'");
+  if (parses_as_number(first))
+    throw std::invalid_argument("run log: first column name \"" + first + "\" is a number");
 }
 
 void check_meta(std::string_view key, std::string_view value) {
@@ -73,7 +78,7 @@ void append_preamble(std::string& out,
                      const std::vector<std::pair<std::string, std::string>>& metadata,
                      const std::vector<std::string>& names,
                      const std::vector<std::size_t>& order) {
-  check_column_names(names);
+  check_column_names(names, order);
   for (const auto& [k, v] : metadata) check_meta(k, v);
   append_comment(out, "format", kLogFormat);
   for (const auto& [k, v] : metadata)

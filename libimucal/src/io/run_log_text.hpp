@@ -28,9 +28,11 @@ struct RunLogAccess {
 // the rest in their given order.
 std::vector<std::size_t> output_order(const std::vector<std::string>& names);
 
-// Throws std::invalid_argument for names the reader would not read back
-// (empty, ',', CR/LF, blanks at the ends, a leading '#', a number, duplicates, none).
-void check_column_names(const std::vector<std::string>& names);
+// Throws std::invalid_argument for names the reader would not read back: none,
+// empty, ',', CR/LF, blanks at the ends, duplicates, or a first header field
+// (names[order[0]]) that starts with '#' or is a number.
+void check_column_names(const std::vector<std::string>& names,
+                        const std::vector<std::size_t>& order);
 // Throws std::invalid_argument for a key with blanks, ':' or CR/LF, or a value with CR/LF.
 void check_meta(std::string_view key, std::string_view value);
 
