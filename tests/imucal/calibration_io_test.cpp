@@ -5,6 +5,7 @@
 
 #include <bit>
 #include <filesystem>
+#include <unistd.h>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -14,11 +15,20 @@ namespace {
 
 using ::testing::HasSubstr;
 
+// A directory of this process's own (parallel ctest runs, two build trees), removed at exit.
+struct TempDir {
+  std::filesystem::path path = std::filesystem::temp_directory_path() /
+                               ("imucal_cal_io_test_" + std::to_string(::getpid()));
+  TempDir() { std::filesystem::create_directories(path); }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+};
+
 std::filesystem::path temp_path(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("imucal_cal_io_test_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
-  std::filesystem::create_directories(dir);
-  return dir / name;
+  static const TempDir dir;
+  return dir.path / name;
 }
 
 std::string sample_text() {

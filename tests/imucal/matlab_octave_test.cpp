@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <unistd.h>
 #include <iostream>
 #include <map>
 #include <random>
@@ -63,7 +64,8 @@ RunLog minute_log() {
 TEST(WriteMatlab, LoadsInOctaveWithTheNamedArrays) {
   if (!have_octave()) GTEST_SKIP() << "octave-cli not installed (scripts/install-deps.sh --test adds it)";
   const RunLog log = minute_log();
-  const auto dir = std::filesystem::temp_directory_path() / "imucal_octave_test";
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("imucal_octave_test_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const auto path = dir / "minute_run.m";
   ASSERT_TRUE(write_matlab(path, log));
