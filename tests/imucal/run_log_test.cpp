@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <unistd.h>
 #include <fstream>
 #include <limits>
 #include <random>
@@ -20,11 +21,20 @@ using ::testing::HasSubstr;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
+// A directory of this process's own (parallel ctest runs, two build trees), removed at exit.
+struct TempDir {
+  std::filesystem::path path = std::filesystem::temp_directory_path() /
+                               ("imucal_run_log_test_" + std::to_string(::getpid()));
+  TempDir() { std::filesystem::create_directories(path); }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+};
+
 std::filesystem::path temp_path(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("imucal_run_log_test_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
-  std::filesystem::create_directories(dir);
-  return dir / name;
+  static const TempDir dir;
+  return dir.path / name;
 }
 
 std::string slurp(const std::filesystem::path& p) {
@@ -126,6 +136,19 @@ TEST(UnwrapDeg, RemovesWholeTurnsAndSkipsNaN) {
   std::vector<double> half = {0, 180, 0};  // exactly 180° is not a wrap
   unwrap_deg(half);
   EXPECT_THAT(half, ElementsAre(0, 180, 0));
+}
+
+TEST(UnwrapDeg, KeepsStepsOfAFullTurnOrMoreAndIsIdempotent) {
+  // Already unwrapped, with a 2.5-turn jump across a gap: not wrapped data, kept.
+  std::vector<double> a = {10, 20, 920, 930, 1e75, 5};
+  unwrap_deg(a);
+  EXPECT_THAT(a, ElementsAre(10, 20, 920, 930, 1e75, 5));
+  std::vector<double> w = {350, 10, 30, 350, 200, 100};
+  unwrap_deg(w);
+  EXPECT_THAT(w, ElementsAre(350, 370, 390, 350, 200, 100));
+  std::vector<double> again = w;
+  unwrap_deg(again);
+  EXPECT_EQ(again, w);
 }
 
 // ------------------------------------------------------------------ reader
@@ -506,6 +529,11 @@ TEST(RunLogWriter, MisuseIsAContractViolation) {
   EXPECT_THROW((void)w.write_row(row), std::logic_error);
   EXPECT_THROW((void)w.open(temp_path("dup.csv"), {}, {"t", "t"}), std::invalid_argument);
   EXPECT_THROW((void)w.open(temp_path("hash.csv"), {}, {"#t"}), std::invalid_argument);
+  EXPECT_THROW((void)w.open(temp_path("num.csv"), {}, {"1.5", "a"}), std::invalid_argument);
+  {
+    RunLogWriter ok;  // '#' or a number is only ambiguous as the first header field
+    EXPECT_TRUE(ok.open(temp_path("later.csv"), {}, {"t", "#a", "2"}));
+  }
   ASSERT_TRUE(w.open(temp_path("misuse.csv"), {}, {"t", "a"}));
   EXPECT_THROW((void)w.write_row(row), std::invalid_argument);
   EXPECT_THROW((void)w.write_comment("a key", "v"), std::invalid_argument);
@@ -527,7 +555,7 @@ TEST(RunLogWriter, UnwritablePathIsAnIoError) {
 
 // ------------------------------------------------------------------ Matlab
 
-TEST(WriteMatlab, OneMatrixLiteralSlicedIntoNamedArrays) {
+TEST(WriteMatlab, RowTextScannedOnceAndSlicedIntoNamedArrays) {
   RunLog log;
   log.set("t", {0, 0.004});
   log.set("x_angle_meas", {1.5, 2});
@@ -544,7 +572,9 @@ TEST(WriteMatlab, OneMatrixLiteralSlicedIntoNamedArrays) {
   EXPECT_THAT(m, HasSubstr("% rate_hz: 250\n"));
   EXPECT_THAT(m, HasSubstr("gimbal_log_rows_ = 2;\n"));
   // Matrix columns: t, x_angle_meas, acc1_x..z, gyr1_x, x_current.
-  EXPECT_THAT(m, HasSubstr("gimbal_log_data_ = [\n0,1.5,1,2,3,7,0.25\n0.004,2,4,5,NaN,8,0.5\n];\n"));
+  EXPECT_THAT(m, HasSubstr("gimbal_log_text_ = {\n'0 1.5 1 2 3 7 0.25 '\n'0.004 2 4 5 NaN 8 0.5 '\n};\n"
+                           "gimbal_log_data_ = reshape(sscanf([gimbal_log_text_{:}], '%f'), 7, []).';\n"
+                           "clear gimbal_log_text_;\n"));
   EXPECT_THAT(m, HasSubstr("t = gimbal_log_data_(:,1);\n"));
   EXPECT_THAT(m, HasSubstr("x_angle_meas = gimbal_log_data_(:,2);\n"));
   EXPECT_THAT(m, HasSubstr("x_w_ref = NaN(gimbal_log_rows_,1);\n"));
