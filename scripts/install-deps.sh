@@ -10,7 +10,9 @@ pkgs=(cmake ninja-build g++ pkgconf
       libgtest-dev libgmock-dev libbenchmark-dev)
 if [[ "${1:-}" == "--test" ]]; then
   # octave: loads the Matlab export in tests/imucal/matlab_octave_test.cpp (skipped without it).
-  pkgs+=(python3 octave)
+  # clang-16 + libclang-rt-16-dev: the libFuzzer build (scripts/fuzz.sh); clang 14 cannot
+  # compile libstdc++ 12's <expected>. tmux: drives terminal UIs in tests.
+  pkgs+=(python3 octave clang-16 libclang-rt-16-dev tmux)
 fi
 
 missing=()
