@@ -1,0 +1,366 @@
+#include "sim/gateway.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <string_view>
+#include <variant>
+
+#include <gimbal/version.hpp>
+
+namespace gimbal::sim {
+namespace {
+
+template <class... F>
+struct Overloaded : F... {
+  using F::operator()...;
+};
+template <class... F>
+Overloaded(F...) -> Overloaded<F...>;
+
+constexpr std::uint64_t kStatusEveryTicks = 250;  // 1 Hz
+constexpr std::uint64_t kSlowEveryTicks = 50;     // 5 Hz full frames in reduced mode
+
+std::array<std::uint8_t, 3> firmware_version() {
+  std::array<std::uint8_t, 3> v{};
+  std::string_view s = version();
+  for (std::size_t i = 0; i < 3 && !s.empty(); ++i) {
+    unsigned n = 0;
+    auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), n);
+    if (ec != std::errc{}) break;
+    v[i] = static_cast<std::uint8_t>(n);
+    s.remove_prefix(static_cast<std::size_t>(p - s.data()));
+    if (!s.empty() && s.front() == '.') s.remove_prefix(1);
+  }
+  return v;
+}
+
+bool is_link_baud(std::uint32_t b) { return b == 115200 || b == 500000 || b == 1000000; }
+
+bool reference_in_range(const ServoReference& r) {
+  switch (r.mode) {
+    case ControlMode::none: return true;
+    case ControlMode::angle: return r.value >= 0 && r.value < 360000;
+    case ControlMode::rate: return true;  // the servo clamps to its max rate
+    case ControlMode::pwm: return r.value >= -1000 && r.value <= 1000;
+  }
+  return false;
+}
+
+}  // namespace
+
+Gateway::Gateway(const VirtualGimbalOptions& o)
+    : o_(o),
+      servos_{ServoModel(o.servo_x, o.seed * 2 + 101), ServoModel(o.servo_y, o.seed * 2 + 202)},
+      imu_(o),
+      lookahead_ns_(imu_.max_lead_ns()),
+      baud_(o.baud_bps),
+      telemetry_(o.telemetry) {}
+
+void Gateway::receive(std::span<const std::uint8_t> bytes, std::int64_t t_ns) {
+  now_ns_ = std::max(now_ns_, t_ns);
+  stats_.bytes_received += bytes.size();
+  decoder_.feed(bytes, [this](const FrameView& f) { handle(f); });
+}
+
+void Gateway::reply_ack(MessageType type, std::uint8_t seq, AckStatus status) {
+  ++stats_.acks_sent;
+  if (status != AckStatus::ok) ++stats_.rejected_commands;
+  queue(Ack{type, seq, status});
+}
+
+void Gateway::handle(const FrameView& f) {
+  ++stats_.commands_received;
+  const auto raw_type = static_cast<MessageType>(f.type);
+  const auto type = message_type_from_byte(f.type);
+  if (!type || !is_downlink(*type)) return reply_ack(raw_type, f.seq, AckStatus::unsupported);
+  auto decoded = decode_message(f);
+  if (!decoded) {
+    const auto want = payload_size(*type);
+    const bool bad_len = *type == MessageType::imu_calibration_chunk
+                             ? (f.payload.size() < 6 || f.payload.size() > *want)
+                             : f.payload.size() != *want;
+    return reply_ack(*type, f.seq, bad_len ? AckStatus::bad_length : AckStatus::bad_value);
+  }
+  std::visit(
+      Overloaded{
+          [&](const Hello&) {
+            GatewayInfo info;
+            const auto v = firmware_version();
+            info.firmware_major = v[0];
+            info.firmware_minor = v[1];
+            info.firmware_patch = v[2];
+            info.baud_bps = pending_link_ ? pending_link_->baud_bps : baud_;
+            info.telemetry = pending_link_ ? pending_link_->telemetry : telemetry_;
+            info.rx_buffer_bytes = o_.rx_buffer_bytes;
+            info.tx_buffer_bytes = o_.tx_buffer_bytes;
+            queue(info);
+          },
+          [&](const LinkConfig& m) {
+            if (!is_link_baud(m.baud_bps)) return reply_ack(*type, f.seq, AckStatus::bad_value);
+            reply_ack(*type, f.seq, AckStatus::ok);
+            pending_link_ = m;  // switches once the ack (and everything before it) is out
+          },
+          [&](const Reference& m) { handle_reference(m, f.seq); },
+          [&](const ControllerParams& m) {
+            if (m.output_limit_permille > 1000) return reply_ack(*type, f.seq, AckStatus::bad_value);
+            params_[static_cast<std::size_t>(m.servo)][static_cast<std::size_t>(m.loop)] = m;
+            reply_ack(*type, f.seq, AckStatus::ok);
+          },
+          [&](const ImuCalibrationChunk& m) {
+            for (std::size_t off = 0; off < m.length; off += kCanCalDataBytes) {
+              ImuCalibrationData d;
+              d.offset = static_cast<std::uint16_t>(m.offset + off);
+              d.length = static_cast<std::uint8_t>(std::min<std::size_t>(kCanCalDataBytes, m.length - off));
+              std::copy_n(m.data.begin() + static_cast<std::ptrdiff_t>(off), d.length, d.data.begin());
+              can_to_imu(encode_imu_calibration_data(d, can_layout_), f.seq);
+            }
+          },
+          [&](const ImuCalibrationCommit& m) { can_to_imu(encode_imu_calibration_commit(m, can_layout_), f.seq); },
+          [&](const SquareWaveTest& m) {
+            const bool ok = (m.servo_mask & 3u) != 0 && (m.servo_mask & ~3u) == 0 && m.mode != ControlMode::none &&
+                            m.period_end_ms > 0 && m.period_start_ms >= m.period_end_ms && m.total_ms > 0 &&
+                            m.repeats > 0 && reference_in_range({m.mode, m.min_value}) &&
+                            reference_in_range({m.mode, m.max_value});
+            if (!ok) return reply_ack(*type, f.seq, AckStatus::bad_value);
+            for (ServoId s : {ServoId::x, ServoId::y}) {
+              const auto i = static_cast<std::size_t>(s);
+              if (!(m.servo_mask & (1u << i)) || servos_[i].started()) continue;
+              for (const auto& p : params_[i])
+                if (p)
+                  for (const CanFrame& c : encode_controller_params(*p)) can_to_servo(s, c);
+              can_to_servo(s, encode_servo_command(s, ServoCommand::start));
+            }
+            square_wave_ = SquareWave{m, now_ns_};
+            reply_ack(*type, f.seq, AckStatus::ok);
+          },
+          [&](const auto&) { reply_ack(*type, f.seq, AckStatus::unsupported); },
+      },
+      *decoded);
+}
+
+void Gateway::handle_reference(const Reference& r, std::uint8_t seq) {
+  ++stats_.references_received;
+  if (!reference_in_range(r.x) || !reference_in_range(r.y)) {
+    reply_ack(MessageType::reference, seq, AckStatus::bad_value);
+    return;
+  }
+  last_reference_ns_ = now_ns_;
+  if (!have_counter_ || r.config_counter != config_counter_ || watchdog_hold_) {
+    // The config pulse: write the stored controller parameters, then start.
+    have_counter_ = true;
+    config_counter_ = r.config_counter;
+    watchdog_hold_ = false;
+    ++restarts_;
+    ++stats_.config_pulses_seen;
+    square_wave_.reset();
+    for (ServoId s : {ServoId::x, ServoId::y}) {
+      for (const auto& p : params_[static_cast<std::size_t>(s)])
+        if (p)
+          for (const CanFrame& c : encode_controller_params(*p)) can_to_servo(s, c);
+      can_to_servo(s, encode_servo_command(s, ServoCommand::start));
+    }
+  }
+  references_ = {r.x, r.y};
+}
+
+void Gateway::can_to_servo(ServoId s, const CanFrame& f) {
+  ServoModel& servo = servos_[static_cast<std::size_t>(s)];
+  const auto addr = classify(f, can_layout_);
+  if (!addr || addr->servo != s) return;
+  switch (addr->kind) {
+    case CanMessageKind::servo_reference:
+      if (auto r = decode_servo_reference(f)) servo.set_reference(*r);
+      break;
+    case CanMessageKind::servo_param:
+      if (auto p = decode_servo_param(f)) servo.write_param(*p);
+      break;
+    case CanMessageKind::servo_command:
+      if (auto c = decode_servo_command(f)) servo.command(*c);
+      break;
+    default: break;
+  }
+}
+
+void Gateway::can_to_imu(const CanFrame& f, std::uint8_t uart_seq) {
+  const auto addr = classify(f, can_layout_);
+  if (!addr) return;
+  if (addr->kind == CanMessageKind::imu_calibration_data) {
+    if (auto d = decode_imu_calibration_data(f))
+      for (std::size_t i = 0; i < d->length && d->offset + i < imu_rx_blob_.size(); ++i)
+        imu_rx_blob_[d->offset + i] = d->data[i];
+    return;
+  }
+  if (addr->kind != CanMessageKind::imu_calibration_commit) return;
+  auto c = decode_imu_calibration_commit(f);
+  if (!c) return;
+  // The IMU node checks size and CRC of what it holds, stores it, and answers on CAN.
+  ImuCalibrationAck ack{c->transfer_id, AckStatus::bad_value};
+  if (c->total_bytes > 0 && c->total_bytes <= imu_rx_blob_.size()) {
+    const std::span<const std::uint8_t> blob(imu_rx_blob_.data(), c->total_bytes);
+    if (crc16_ccitt_false(blob) == c->blob_crc16) {
+      imu_stored_blob_.assign(blob.begin(), blob.end());
+      ack.status = AckStatus::ok;
+    }
+  }
+  std::fill(imu_rx_blob_.begin(), imu_rx_blob_.end(), 0);
+  if (auto back = decode_imu_calibration_ack(encode_imu_calibration_ack(ack, can_layout_)))
+    reply_ack(MessageType::imu_calibration_commit, uart_seq, back->status);
+}
+
+std::optional<ServoReference> Gateway::square_wave_value(ServoId s, std::int64_t t_ns) {
+  if (!square_wave_) return std::nullopt;
+  const SquareWaveTest& w = square_wave_->test;
+  if (!(w.servo_mask & (1u << static_cast<unsigned>(s)))) return std::nullopt;
+  constexpr double kSettleMs = 2000.0;
+  const double repeat_ms = static_cast<double>(w.total_ms) + kSettleMs;
+  const double elapsed_ms = static_cast<double>(t_ns - square_wave_->start_ns) * 1e-6;
+  if (elapsed_ms >= repeat_ms * w.repeats) {
+    square_wave_.reset();
+    return std::nullopt;
+  }
+  const double local_ms = std::fmod(elapsed_ms, repeat_ms);
+  bool high = false;
+  if (local_ms >= kSettleMs) {
+    // Periods shrink linearly with the time they start at; the low half comes first.
+    const double tau = local_ms - kSettleMs;
+    double start = 0.0;
+    for (;;) {
+      const double p = w.period_start_ms + (double(w.period_end_ms) - w.period_start_ms) * (start / w.total_ms);
+      if (tau < start + p) {
+        high = tau - start >= 0.5 * p;
+        break;
+      }
+      start += p;
+    }
+  }
+  return ServoReference{w.mode, high ? w.max_value : w.min_value};
+}
+
+void Gateway::tick() {
+  // A tick run late (a loaded host) still happens at its own time: the UART has
+  // been drained up to t by the caller, so late ticks cost no extra drops.
+  const std::int64_t t = next_tick_ns_;
+
+  if (o_.reference_timeout_ms > 0 && have_counter_ && !watchdog_hold_ && !square_wave_ &&
+      t - last_reference_ns_ > std::int64_t{o_.reference_timeout_ms} * 1'000'000) {
+    watchdog_hold_ = true;
+    for (ServoId s : {ServoId::x, ServoId::y}) can_to_servo(s, encode_servo_command(s, ServoCommand::hold));
+  }
+  for (ServoId s : {ServoId::x, ServoId::y}) {
+    const auto i = static_cast<std::size_t>(s);
+    const ServoReference r = square_wave_value(s, t).value_or(references_[i]);
+    can_to_servo(s, encode_servo_reference(s, r));
+  }
+  for (auto& servo : servos_) servo.advance_to(t + lookahead_ns_);
+
+  std::array<ServoTelemetry, 2> servo_tm{};
+  for (ServoId s : {ServoId::x, ServoId::y}) {
+    const auto i = static_cast<std::size_t>(s);
+    auto frames = encode_servo_state(s, servos_[i].take_sample(t));
+    for (auto& c : frames) {
+      c.t_ns = t;
+      if (auto a = servo_asm_[i].push(c)) servo_tm[i] = ServoTelemetry{s, t_us(a->t_first_ns), a->record};
+    }
+  }
+  const auto state_at = [this](std::int64_t ts) {
+    const AxisState x = servos_[0].state_at(ts), y = servos_[1].state_at(ts);
+    imucal::GimbalState<double> g;
+    g.outer_rad = x.angle_rad;
+    g.outer_rate_rad_s = x.rate_rad_s;
+    g.outer_accel_rad_s2 = x.accel_rad_s2;
+    g.inner_rad = y.angle_rad;
+    g.inner_rate_rad_s = y.rate_rad_s;
+    g.inner_accel_rad_s2 = y.accel_rad_s2;
+    return g;
+  };
+  ImuData imu_tm{};
+  for (auto& c : encode_imu_sample(imu_.sample(t, state_at), can_layout_)) {
+    c.t_ns = t;
+    if (auto a = imu_asm_.push(c)) imu_tm = ImuData{t_us(a->t_first_ns), ++sent_data_set_num_, a->record};
+  }
+  ++stats_.imu_samples;
+
+  if (!pending_link_) {
+    switch (telemetry_) {
+      case TelemetryMode::full:
+        queue(servo_tm[0], t);
+        queue(servo_tm[1], t);
+        queue(imu_tm, t);
+        break;
+      case TelemetryMode::reduced:
+        if (servo_tm[0].state.sample_seq % 2 == 0) queue(make_reduced_sample(servo_tm[0], servo_tm[1], imu_tm), t);
+        if (tick_index_ % kSlowEveryTicks == 0) {
+          queue(servo_tm[0], t);
+          queue(servo_tm[1], t);
+          queue(imu_tm, t);
+        }
+        break;
+      case TelemetryMode::off: break;
+    }
+    if (tick_index_ % kStatusEveryTicks == 0) {
+      GatewayStatus st;
+      st.t_gateway_us = t_us(t);
+      st.config_counter = config_counter_;
+      st.restarts_seen = restarts_;
+      st.uart_rx_corrupt = static_cast<std::uint16_t>(decoder_.stats().corrupt);
+      st.uart_tx_dropped = static_cast<std::uint16_t>(stats_.frames_dropped_tx_buffer);
+      st.can_lost_x = static_cast<std::uint16_t>(servo_asm_[0].stats().incomplete);
+      st.can_lost_y = static_cast<std::uint16_t>(servo_asm_[1].stats().incomplete);
+      st.can_lost_imu = static_cast<std::uint16_t>(imu_asm_.stats().incomplete);
+      queue(st, t);
+    }
+  }
+  ++stats_.ticks;
+  ++tick_index_;
+  next_tick_ns_ += kTickNs;
+}
+
+std::int64_t Gateway::uart_next_start_ns() const {
+  return uart_base_ns_ +
+         static_cast<std::int64_t>(std::ceil(static_cast<double>(uart_bytes_) * 1e10 / static_cast<double>(baud_)));
+}
+
+bool Gateway::queue(const Message& m, std::int64_t t_ns) {
+  FrameBuffer buf;
+  const std::size_t n = encoder_.encode(m, buf);  // seq assigned before the buffer check
+  if (tx_.size() + n > o_.tx_buffer_bytes) {
+    ++stats_.frames_dropped_tx_buffer;
+    stats_.bytes_dropped_tx_buffer += n;
+    return false;
+  }
+  if (tx_.empty() && uart_next_start_ns() < t_ns) {  // the line was idle
+    uart_base_ns_ = t_ns;
+    uart_bytes_ = 0;
+  }
+  tx_.insert(tx_.end(), buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(n));
+  ++stats_.frames_sent;
+  return true;
+}
+
+void Gateway::take_tx(std::int64_t t_ns, std::vector<std::uint8_t>& out) {
+  while (!tx_.empty() && uart_next_start_ns() <= t_ns) {
+    out.push_back(tx_.front());
+    tx_.pop_front();
+    ++uart_bytes_;
+    ++stats_.bytes_sent;
+  }
+  if (pending_link_ && tx_.empty() && uart_next_start_ns() <= t_ns) {
+    baud_ = pending_link_->baud_bps;
+    telemetry_ = pending_link_->telemetry;
+    pending_link_.reset();
+    uart_base_ns_ = t_ns;
+    uart_bytes_ = 0;
+  }
+}
+
+VirtualGimbalStats Gateway::stats() const {
+  VirtualGimbalStats s = stats_;
+  s.corrupt_frames_received = decoder_.stats().corrupt;
+  s.sim_time_s = static_cast<double>(next_tick_ns_) * 1e-9;
+  s.baud_bps = baud_;
+  s.telemetry = telemetry_;
+  return s;
+}
+
+}  // namespace gimbal::sim

@@ -1,0 +1,159 @@
+// gimbal-sim: serve the virtual gimbal on a pseudo-terminal, so any client
+// (gimbal-ctl, a script, a lab program) opens it like /dev/ttyUSB0.
+
+#include <fmt/format.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <system_error>
+#include <thread>
+
+#include <gimbal/pty.hpp>
+#include <gimbal/virtual_gimbal.hpp>
+#include <imucal/calibration.hpp>
+#include <imucal/encoder_lut.hpp>
+
+#include "cli.hpp"
+
+namespace {
+
+imucal::Result<imucal::EncoderLut> load_lut(const std::string& path) {
+  const auto ext = std::filesystem::path(path).extension().string();
+  if (ext == ".h" || ext == ".hpp") return imucal::read_lut_c_header(path);
+  return imucal::read_lut_csv(path);
+}
+
+int fail(const imucal::Error& e) {
+  fmt::print(stderr, "gimbal-sim: {}\n", e.what());
+  return cli::kRuntimeFailure;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "gimbal-sim: the virtual gimbal (gateway, two servos, IMU) served on a pseudo-terminal.\n"
+      "Prints the device path on stdout (one line), then serves until SIGINT/SIGTERM or --duration-s."};
+  app.set_version_flag("--version", std::string("gimbal-sim ") + GIMBALCAL_VERSION);
+  std::string config, truth_out, lut_x, lut_y, link, telemetry;
+  std::optional<std::uint32_t> baud;
+  std::optional<std::uint64_t> seed;
+  std::optional<double> encoder_error_deg, time_offset_ms;
+  double duration_s = 0;
+  bool print_config = false, quiet = false;
+  app.add_option("--config", config, "Virtual gimbal config (JSON, see --print-config); flags override it")
+      ->check(CLI::ExistingFile);
+  app.add_option("--truth-out", truth_out, "Write the true sensor parameters here (calibration JSON, + time_offset_s)");
+  app.add_option("--baud", baud, "Gateway baud at power-up (default 1000000)")->check(CLI::Range(1200u, 4000000u));
+  app.add_option("--telemetry", telemetry, "Telemetry at power-up: full, reduced or off (default full)")
+      ->check(CLI::IsMember({"full", "reduced", "off"}));
+  app.add_option("--seed", seed,
+                 "Noise seed; without --config also the seed of the true sensor parameters (with a config, its "
+                 "\"seed\" picks them)");
+  app.add_option("--encoder-error-deg", encoder_error_deg, "Once-per-revolution encoder error of both servos, deg")
+      ->check(CLI::Range(0.0, 10.0));
+  app.add_option("--imu-time-offset-ms", time_offset_ms, "IMU time offset tau, ms (sample stamped t taken at t + tau)")
+      ->check(CLI::Range(-100.0, 100.0));
+  app.add_option("--lut-x", lut_x, "Encoder table loaded into servo X's firmware (.csv or .h)")->check(CLI::ExistingFile);
+  app.add_option("--lut-y", lut_y, "Encoder table loaded into servo Y's firmware (.csv or .h)")->check(CLI::ExistingFile);
+  app.add_option("--duration-s", duration_s, "Stop after this much simulated time, s (0: until a signal)")
+      ->check(CLI::Range(0.0, 1e7));
+  app.add_option("--link", link, "Also create a symlink here pointing at the device (removed at exit)");
+  app.add_flag("--print-config", print_config, "Print the effective config as JSON on stdout and exit");
+  app.add_flag("-q,--quiet", quiet, "No statistics on stderr at the end");
+  app.footer(
+      "Examples:\n"
+      "  dev=$(gimbal-sim --truth-out truth.json | head -1)   # then open $dev at any baud\n"
+      "  gimbal-sim --link /tmp/gimbal0 --baud 115200 --telemetry reduced &\n"
+      "  gimbal-sim --print-config > sim.json; gimbal-sim --config sim.json --duration-s 60\n\n" +
+      cli::exit_codes_help(false, true) +
+      "  (a signal is the normal way to end it: 130 after Ctrl-C, 143 after SIGTERM, once the\n"
+      "   gimbal stopped cleanly; --duration-s ends with 0)\n");
+  if (const int rc = cli::parse(app, argc, argv); rc >= 0) return rc;
+  cli::install_signal_flag();
+
+  gimbal::VirtualGimbalOptions o;
+  if (!config.empty()) {
+    auto loaded = gimbal::VirtualGimbalOptions::from_file(config);
+    if (!loaded) return fail(loaded.error());
+    o = std::move(*loaded);
+    if (seed) o.seed = *seed;
+  } else {
+    o = gimbal::VirtualGimbalOptions::defaults(seed.value_or(1));
+  }
+  if (baud) o.baud_bps = *baud;
+  if (!telemetry.empty()) o.telemetry = *gimbal::parse_telemetry_mode(telemetry);
+  if (encoder_error_deg) {
+    const auto keep_noise_x = o.servo_x.encoder.noise_rms_rad, keep_noise_y = o.servo_y.encoder.noise_rms_rad;
+    o.servo_x.encoder = imucal::realistic_encoder(*encoder_error_deg, 0.3);
+    o.servo_y.encoder = imucal::realistic_encoder(*encoder_error_deg, 1.7);
+    o.servo_x.encoder.noise_rms_rad = keep_noise_x;
+    o.servo_y.encoder.noise_rms_rad = keep_noise_y;
+  }
+  if (time_offset_ms) o.imu_time_offset_s = *time_offset_ms * 1e-3;
+  for (auto [path, servo] : {std::pair{&lut_x, &o.servo_x}, std::pair{&lut_y, &o.servo_y}}) {
+    if (path->empty()) continue;
+    auto lut = load_lut(*path);
+    if (!lut) return fail(lut.error());
+    servo->firmware_lut = std::move(*lut);
+  }
+  if (auto e = o.validate()) {
+    fmt::print(stderr, "gimbal-sim: {}\n", *e);
+    return cli::kUsage;
+  }
+  if (print_config) {
+    fmt::print("{}", o.to_json());
+    return cli::kOk;
+  }
+
+  gimbal::VirtualGimbal gimbal(o);
+  if (!truth_out.empty())
+    if (auto w = imucal::write_calibration(truth_out, gimbal.truth()); !w) return fail(w.error());
+
+  auto pty = gimbal::Pty::open();
+  if (!pty) return fail(pty.error());
+  const std::string device = (*pty)->slave_path();
+  if (!link.empty()) {
+    std::error_code ec;
+    if (std::filesystem::is_symlink(std::filesystem::symlink_status(link, ec))) std::filesystem::remove(link, ec);
+    std::filesystem::create_symlink(device, link, ec);
+    if (ec) {
+      fmt::print(stderr, "gimbal-sim: cannot create the link {}: {}\n", link, ec.message());
+      return cli::kRuntimeFailure;
+    }
+  }
+  fmt::print("{}\n", device);
+  std::fflush(stdout);
+
+  imucal::Result<void> served{};
+  std::atomic<bool> done{false};
+  std::thread server([&] {
+    served = duration_s > 0 ? gimbal.serve_for((*pty)->master(), static_cast<std::int64_t>(duration_s * 1e9))
+                            : gimbal.serve((*pty)->master());
+    done = true;
+  });
+  while (!done.load() && cli::pending_signal() == 0) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  gimbal.stop();
+  server.join();
+  if (!link.empty()) {
+    std::error_code ec;
+    std::filesystem::remove(link, ec);
+  }
+
+  const gimbal::VirtualGimbalStats s = gimbal.stats();
+  if (!quiet)
+    fmt::print(stderr,
+               "gimbal-sim: {:.3f} s simulated, {} ticks ({} late); uplink {} frames, {} bytes, {} frames dropped "
+               "(TX buffer), {} bytes lost (nobody reading); downlink {} frames, {} corrupt, {} rejected, {} config "
+               "pulses; {} baud, telemetry {}\n",
+               s.sim_time_s, s.ticks, s.late_ticks, s.frames_sent, s.bytes_sent, s.frames_dropped_tx_buffer,
+               s.bytes_lost_link_full, s.commands_received, s.corrupt_frames_received, s.rejected_commands,
+               s.config_pulses_seen, s.baud_bps, gimbal::to_string(s.telemetry));
+  if (!served) return fail(served.error());
+  if (const int sig = cli::pending_signal(); sig != 0) return 128 + sig;
+  return cli::kOk;
+}
