@@ -559,3 +559,99 @@ TEST(VirtualGimbalPty, StartAndStopOnABackgroundThread) {
 }
 
 }  // namespace
+
+namespace {
+
+using namespace gimbal;
+
+std::vector<ServoTelemetry> run_rate_x(VirtualGimbalOptions o, double rate_deg_s, std::int64_t ns) {
+  FakeClock clock;
+  o.clock = &clock;
+  MemoryPipeOptions p;
+  p.clock = &clock;
+  auto pipe = make_memory_pipe(p);
+  VirtualGimbal g(std::move(o));
+  FrameEncoder enc;
+  FrameBuffer b;
+  const std::size_t n = enc.encode(
+      Reference{1, {ControlMode::rate, static_cast<std::int32_t>(rate_deg_s * 1000)}, {ControlMode::rate, 0}}, b);
+  EXPECT_TRUE(pipe.host->write(std::span<const std::uint8_t>(b.data(), n), 0));
+  EXPECT_TRUE(g.serve_for(*pipe.device, ns));
+  std::vector<ServoTelemetry> x;
+  FrameDecoder dec;
+  std::array<std::uint8_t, 4096> buf{};
+  for (;;) {
+    auto r = pipe.host->read(buf, clock.now_ns());
+    if (!r || *r == 0) break;
+    dec.feed(std::span<const std::uint8_t>(buf.data(), *r), [&](const FrameView& f) {
+      auto m = decode_message(f);
+      if (auto* s = m ? std::get_if<ServoTelemetry>(&*m) : nullptr; s && s->servo == ServoId::x) x.push_back(*s);
+    });
+  }
+  return x;
+}
+
+// Residual of the unwrapped encoder angle from its best-fit line over the samples from `from`, deg (peak).
+double angle_line_residual_peak_deg(const std::vector<ServoTelemetry>& x, std::size_t from) {
+  std::vector<double> t, a;
+  double acc = 0;
+  for (std::size_t i = from; i < x.size(); ++i) {
+    if (i > from) {
+      int d = int(x[i].state.position_ticks) - int(x[i - 1].state.position_ticks);
+      if (d > 2048) d -= 4096;
+      if (d < -2048) d += 4096;
+      acc += d * 360.0 / 4096;
+    }
+    t.push_back(x[i].t_gateway_us * 1e-6);
+    a.push_back(acc);
+  }
+  const double n = double(t.size());
+  double st = 0, sa = 0, stt = 0, sta = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) st += t[i], sa += a[i], stt += t[i] * t[i], sta += t[i] * a[i];
+  const double k = (n * sta - st * sa) / (n * stt - st * st), c = (sa - k * st) / n;
+  double peak = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) peak = std::max(peak, std::abs(a[i] - (k * t[i] + c)));
+  return peak;
+}
+
+TEST(VirtualGimbalServo, SpeedRippleIsAboutOnePercentAt90DegPerSecond) {
+  VirtualGimbalOptions o;
+  o.servo_x.rate_noise_deg_s = 0;     // see the ripple alone: no estimator noise …
+  o.servo_x.encoder.harmonics.clear();  // … and no encoder slope in the measured rate
+  const auto x = run_rate_x(o, 90.0, 6 * kS);
+  ASSERT_GT(x.size(), 1400u);
+  double mean = 0, sq = 0;
+  const std::size_t from = 250;  // after the start-up
+  for (std::size_t i = from; i < x.size(); ++i) mean += x[i].state.rate_mdeg_s / 1000.0;
+  mean /= double(x.size() - from);
+  for (std::size_t i = from; i < x.size(); ++i) sq += std::pow(x[i].state.rate_mdeg_s / 1000.0 - mean, 2);
+  const double rms_rel = std::sqrt(sq / double(x.size() - from)) / mean;
+  const double peak_rel = rms_rel * std::sqrt(2.0);  // a sinusoid's peak
+  EXPECT_NEAR(mean, 90.0, 0.1);
+  EXPECT_GT(peak_rel, 0.005);
+  EXPECT_LT(peak_rel, 0.02);
+}
+
+TEST(VirtualGimbalServo, FirmwareLutRemovesTheEncoderErrorFromTheReportedAngle) {
+  VirtualGimbalOptions o;
+  o.servo_x.encoder = imucal::realistic_encoder(2.0, 0.3);  // a misaligned magnet (seed: ≈ 2°)
+  o.servo_x.cogging_accel_deg_s2 = 0;                        // a clean constant rate
+  const double raw_peak = angle_line_residual_peak_deg(run_rate_x(o, 90.0, 9 * kS), 250);
+  EXPECT_GT(raw_peak, 1.7);
+
+  // The table the firmware would hold, e(c) = reading − true angle, from the model:
+  // the reading c belongs to the true angle θ with θ + e(θ) = c (fixed point).
+  std::vector<double> table(4096);
+  for (int c = 0; c < 4096; ++c) {
+    const double reading = c * 2 * imucal::kPi / 4096;
+    double theta = reading;
+    for (int it = 0; it < 20; ++it) theta = reading - o.servo_x.encoder.error_rad(theta);
+    table[static_cast<std::size_t>(c)] = (reading - theta) * 4096 / (2 * imucal::kPi);
+  }
+  o.servo_x.firmware_lut = imucal::EncoderLut(table);
+  const double corrected_peak = angle_line_residual_peak_deg(run_rate_x(o, 90.0, 9 * kS), 250);
+  // Left: quantisation (±0.5 count, 0.044°), the table's rounding, 0.06° noise (±3σ).
+  EXPECT_LT(corrected_peak, 0.35);
+}
+
+}  // namespace

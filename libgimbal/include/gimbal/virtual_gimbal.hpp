@@ -60,7 +60,7 @@ struct ServoModelOptions {
   double current_at_max_accel_a = 1.5;    // motor current at a_max (current ∝ a_drive)
   double viscous_friction_per_s = 0.5;    // β = b/J, also when coasting
   double coulomb_friction_deg_s2 = 20.0;  // c: dry friction, holds the shaft below it
-  double cogging_accel_deg_s2 = 60.0;     // a_cog: gives ≈ 1 % speed ripple at 90 °/s with the default gains
+  double cogging_accel_deg_s2 = 120.0;    // a_cog: ≈ 1 % speed ripple (peak) at 90 °/s with the default gains
   int cogging_cycles_per_rev = 12;        // n
   double cogging_phase_rad = 0.0;         // φ
   double max_rate_deg_s = 600.0;          // firmware rate limit (slip rings: ≤ 100 rpm)
@@ -69,9 +69,11 @@ struct ServoModelOptions {
   ServoGains angle_gains{8.0, 0.0, 0.0, 1000.0};
   imucal::EncoderModel encoder = imucal::realistic_encoder(0.15, 0.3);
   // With a table loaded the servo reports lut.correct_counts_firmware(reading) and
-  // its angle loop uses that; its rate estimate follows the corrected angle.
+  // its angle loop uses that.
   std::optional<imucal::EncoderLut> firmware_lut;
-  double rate_noise_deg_s = 0.3;  // white noise on the measured rate (per control step)
+  // Measured rate = true shaft rate + white noise (per control step): it comes from
+  // the motor side, so the output encoder's error does not enter the rate loop.
+  double rate_noise_deg_s = 0.3;
   double current_noise_ma = 5.0;
   double start_angle_deg = 0.0;   // true shaft angle at power-up
 

@@ -108,18 +108,14 @@ void ServoModel::control_step() {
   const imucal::EncoderModel& enc = o_.encoder;
   const std::int32_t raw = enc.read_counts(angle_, enc.noise_rms_rad > 0 ? &rng_ : nullptr);
   std::int32_t pos = raw;
-  // The rate the firmware derives from its (corrected) angle: the true rate through
-  // the slope of the reading, with white noise standing in for the estimator's.
-  constexpr double kDelta = 1e-4;
-  double slope = 1.0 + (enc.error_rad(angle_ + kDelta) - enc.error_rad(angle_ - kDelta)) / (2 * kDelta);
-  if (o_.firmware_lut) {
-    pos = o_.firmware_lut->correct_counts_firmware(raw);
-    slope *= 1.0 - o_.firmware_lut->error_slope(raw * (360.0 / enc.counts_per_rev));
-  }
+  if (o_.firmware_lut) pos = o_.firmware_lut->correct_counts_firmware(raw);
   pos %= enc.counts_per_rev;
   if (pos < 0) pos += enc.counts_per_rev;
   const double meas_deg = pos * (360.0 / enc.counts_per_rev);
-  const double meas_dps = rate_ * slope * imucal::kRadToDeg + o_.rate_noise_deg_s * unit_(rng_);
+  // The rate comes from the motor side (through the gearbox), not from the output
+  // encoder: its periodic error never enters the rate loop, which is why a
+  // constant-rate run shows that error in the angle (the seed's LUT procedure).
+  const double meas_dps = rate_ * imucal::kRadToDeg + o_.rate_noise_deg_s * unit_(rng_);
 
   ServoReference used = started_ ? reference_ : ServoReference{ControlMode::rate, 0};
   drive_ = used.mode != ControlMode::none;
