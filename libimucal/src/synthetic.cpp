@@ -92,6 +92,8 @@ std::string SyntheticOptions::validate() const {
   if (!(max_accel_deg_s2 > 0)) return "max_accel_deg_s2 must be > 0";
   if (!(gravity_m_s2 > 0)) return "gravity_m_s2 must be > 0";
   if (!(imu_repeat_prob >= 0 && imu_repeat_prob < 1)) return "imu_repeat_prob must be in [0, 1)";
+  if (!(glitch_prob >= 0 && glitch_prob < 1)) return "glitch_prob must be in [0, 1)";
+  if (!(glitch_counts >= 0) || !std::isfinite(glitch_counts)) return "glitch_counts must be >= 0";
   for (const auto& [name, s] : sensors) {
     const SensorInfo* info = find_sensor(name);
     if (!info) return "unknown sensor '" + name + "'";
@@ -265,6 +267,10 @@ SyntheticRun generate_synthetic_run(const SyntheticOptions& o) {
     const TrueMotion& motion = at_tau.at(s.time_offset_s);
     RunLog::Column cx(n), cy(n), cz(n);
     Eigen::Vector3d raw = Eigen::Vector3d::Zero();
+    // Own stream so that glitches do not change the noise of a run without them.
+    std::mt19937_64 glitch_rng(o.seed * 104729 + info.name.size() * 131 + static_cast<std::uint64_t>(info.name.back()));
+    std::bernoulli_distribution glitch(o.glitch_prob);
+    std::uniform_real_distribution<double> glitch_value(-o.glitch_counts, o.glitch_counts);
     for (std::size_t k = 0; k < n; ++k) {
       if (!repeat[k]) {
         const auto& st = motion.state[k];
@@ -275,6 +281,10 @@ SyntheticRun generate_synthetic_run(const SyntheticOptions& o) {
           case SensorKind::mag: value = C_inner_base(st.outer_rad, st.inner_rad) * o.field_base_uT; break;
         }
         raw = simulate_raw(s, value, rng);
+        if (o.glitch_prob > 0 && glitch(glitch_rng))
+          for (int i = 0; i < 3; ++i)
+            raw[i] = std::clamp(std::nearbyint(raw[i] + glitch_value(glitch_rng)), static_cast<double>(s.raw_min),
+                                static_cast<double>(s.raw_max));
       }
       cx[k] = raw.x();
       cy[k] = raw.y();

@@ -1,18 +1,31 @@
 #pragma once
-// The calibration fit: sensor parameters from a run log and the gimbal's
-// reference kinematics.
+// The calibration fit: sensor parameters from one or several run logs and the
+// gimbal's reference kinematics (docs/calibration-model.md has the equations).
 //
-// Linear models are solved in closed form (normal equations, column-equilibrated,
-// LDLT). Gyro, per sensor:  ω_S(t) = M·y(t) + b            (12 unknowns).
-// Accelerometers, jointly:  f_S(t) = M_a·y_a(t) + b_a with
-//   f_S = K(t)·r_a + g·C_SW(t)·up_W(tilt)     (kinematics.hpp)
-// so M_a, b_a, the lever arm r_a (15 per sensor) and the shared base tilt (2)
-// are estimated together; the tilt enters through up_W and is linearised and
-// iterated (Gauss–Newton, 2–4 iterations from level).
+// Residual of sensor s, sample k, log L (raw counts y, reference from the encoders):
+//   e = M·y + b − ref(t_k + τ_L)
+// gyro: ref = ω_S; accelerometer: ref = K(t)·r + g·C_SW(t)·up_W(tilt) (kinematics.hpp).
+// Unknowns: per sensor the model's parameters (affine: M, b; seed1/seed2: Euler
+// orientation, per-axis scale, offset — conventions.md), per accelerometer the lever
+// arm r, the shared base tilt (2), and one time offset τ per log (the IMU stream
+// against the encoder stream; all sensors of one IMU share it).
+//
+// Solver: Gauss–Newton on the reference's nonlinear parameters (τ, tilt) with the
+// sensor parameters solved exactly in each step — in closed form for `affine`
+// (normal equations, LDLT), with NLopt (L-BFGS, analytic gradients, several starts)
+// for the seed models — and iteratively re-weighted for a robust loss. Standard
+// deviations come from the sandwich covariance H⁻¹·S·H⁻¹ with S summed over time
+// blocks, so the reference's correlated noise is accounted for.
+//
+// Thread safety: the functions are re-entrant; FitOptions::log is called from the
+// calling thread only.
 
+#include <Eigen/Core>
 #include <cstddef>
 #include <functional>
+#include <map>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -22,40 +35,113 @@
 #include <imucal/export.hpp>
 #include <imucal/reference.hpp>
 #include <imucal/run_log.hpp>
+#include <imucal/sensor_model.hpp>
 
 namespace imucal {
 
 enum class Termination { converged, max_iterations, numerical_failure, invalid_input };
 IMUCAL_EXPORT std::string_view to_string(Termination t) noexcept;
 
+// Sensor model fitted to every gyroscope and accelerometer.
+enum class FitModel {
+  affine,  // x = M·y + b, 12 parameters
+  seed1,   // x = diag(s)·(DCM(ϑ)·y + o), 9 parameters (o in counts)
+  seed2,   // x = diag(s)·DCM(ϑ)·y + o,   9 parameters (o in SI)
+  best,    // fit all three; per sensor keep the lowest BIC (see calibration-model.md)
+};
+IMUCAL_EXPORT std::string_view to_string(FitModel m) noexcept;
+IMUCAL_EXPORT std::optional<FitModel> parse_fit_model(std::string_view s) noexcept;
+
+// Loss on each residual component u = e / σ̂ (σ̂: robust scale of that sensor axis).
+enum class RobustLoss { none, huber, cauchy };
+IMUCAL_EXPORT std::string_view to_string(RobustLoss l) noexcept;
+IMUCAL_EXPORT std::optional<RobustLoss> parse_robust_loss(std::string_view s) noexcept;
+
 struct FitOptions {
   std::vector<std::string> sensors;  // empty: every gyroscope and accelerometer in the log
+  FitModel model = FitModel::affine;
   double gravity_m_s2 = 9.80665;     // local g
   bool fit_base_tilt = true;
+  bool fit_time_offset = true;
+  double time_offset_s = 0.0;         // start value of τ (the fixed value when not fitted)
+  double time_offset_bound_s = 0.02;  // search range |τ| ≤ bound
+  RobustLoss loss = RobustLoss::none;
+  // Loss threshold in robust standard deviations of each sensor axis;
+  // 0: the loss's usual 95 %-efficiency constant (Huber 1.345, Cauchy 2.385).
+  double loss_scale = 0.0;
   ReferenceOptions reference;
   bool drop_repeated_imu_samples = true;  // rows whose imu_data_index repeats carry no new sample
   bool exclude_saturated = true;          // samples with an axis at the sensor's integer limit
-  double trim_start_s = 0.0;              // ignore the first/last seconds of the run
+  double trim_start_s = 0.0;              // ignore the first/last seconds of each run
   double trim_end_s = 0.0;
+  double settle_s = 0.0;  // ignore this long after each change of a commanded reference or mode
+  bool compute_stddev = true;
+  // Time blocks of the autocorrelation-robust covariance; several times the
+  // differentiator window (0.1 s) so the correlated reference noise stays inside a block.
+  double correlation_block_s = 0.5;
+  int max_iterations = 40;
   std::function<void(std::string_view)> log;  // diagnostics; silent when empty
 
   IMUCAL_EXPORT std::string validate() const;  // empty when valid
+};
+
+// One sensor's result in the terms people read, with 1σ standard deviations
+// (zero when FitOptions::compute_stddev is off).
+struct SensorReport {
+  SensorKind kind = SensorKind::gyro;
+  FitModel model = FitModel::affine;
+  AffineDecomposition physical;  // scale per axis, non-orthogonality, mounting rotation
+  Eigen::Matrix3d matrix_stddev = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d offset_stddev = Eigen::Vector3d::Zero();
+  std::optional<Eigen::Vector3d> lever_arm_stddev_m;
+  Eigen::Vector3d scale_stddev = Eigen::Vector3d::Zero();  // SI per count
+  Eigen::Vector3d nonorthogonality_stddev_rad = Eigen::Vector3d::Zero();
+  Eigen::Vector3d mount_euler_stddev_rad = Eigen::Vector3d::Zero();
+  // Seed models only: their own parameters (orientation ϑ, scale s, offset o in the
+  // model's units: counts for seed1, SI for seed2) and standard deviations.
+  std::optional<Eigen::Vector3d> seed_euler_xyz_rad, seed_scale, seed_offset;
+  std::optional<Eigen::Vector3d> seed_euler_stddev_rad, seed_scale_stddev, seed_offset_stddev;
+  // Parameters the motion does not determine ("scale_y", "offset_y", "lever_arm_z",
+  // "misalignment"); their values are not to be trusted.
+  std::vector<std::string> unidentified;
+  double cost = 0;  // Σ loss over this sensor's residual components, unit²
+};
+
+// A row of the `best` comparison: one model's result for one sensor.
+struct ModelScore {
+  std::string sensor;
+  FitModel model = FitModel::affine;
+  int parameters = 0;        // per sensor (lever arm included)
+  double cost = 0;           // Σ loss, unit²
+  Eigen::Vector3d rms = Eigen::Vector3d::Zero();
+  double bic = 0;
+  bool chosen = false;
 };
 
 struct FitSummary {
   Termination termination = Termination::invalid_input;
   std::string message;
   std::vector<std::string> warnings;
-  std::size_t rows = 0;            // rows in the log
+  FitModel model = FitModel::affine;
+  std::size_t logs = 0;
+  std::size_t rows = 0;            // rows in the logs
   std::size_t repeated_rows = 0;   // dropped: repeated imu_data_index
   std::size_t index_jumps = 0;     // imu_data_index jumps by more than 1 (lost samples)
   std::size_t saturated = 0;       // samples dropped for saturation, all sensors
-  int tilt_iterations = 0;
-  Calibration calibration;         // a copy of the result, for the texts
+  std::size_t settling = 0;        // rows dropped after reference changes (settle_s)
+  std::size_t downweighted = 0;    // residual components the robust loss weighted below 0.5
+  int iterations = 0;              // Gauss–Newton iterations
+  int tilt_iterations = 0;         // same as iterations (kept for callers)
+  std::vector<double> time_offsets_s;        // τ per log
+  std::vector<double> time_offset_stddev_s;  // its 1σ per log
+  Eigen::Vector2d base_tilt_stddev_rad = Eigen::Vector2d::Zero();
+  std::map<std::string, SensorReport> sensors;
+  std::vector<ModelScore> comparison;  // FitModel::best only
+  Calibration calibration;             // a copy of the result, for the texts
 
   bool usable() const noexcept { return termination == Termination::converged; }
   IMUCAL_EXPORT std::string brief() const;
-  IMUCAL_EXPORT std::string full() const;  // brief + the parameter table
+  IMUCAL_EXPORT std::string full() const;  // brief, warnings, the parameter table with ±1σ
 };
 
 struct FitResult {
@@ -65,11 +151,23 @@ struct FitResult {
 
 // Errors (Errc::invalid_data): missing columns, no sensor to fit, too few samples.
 // A fit that runs but cannot be trusted is not an error: see summary.usable().
+// The calibration's sensors carry the model-specific JSON fields in `extra`:
+// "scale", "nonorthogonality_rad", "orientation_euler_rad", "offset_model" (seed),
+// "stddev" (object with the fields above), "unidentified", "warnings"; the top
+// level "base_tilt_stddev_rad" and, for several logs, "time_offset_per_log_s".
 IMUCAL_EXPORT Result<FitResult> fit_calibration(const RunLog& log, const FitOptions& options = {});
+// Several runs of the same IMU: shared sensor parameters and base tilt, one τ per log.
+IMUCAL_EXPORT Result<FitResult> fit_calibration(std::span<const RunLog> logs, const FitOptions& options = {});
 
 // The seed's Table 4.1 layout: per sensor and axis, lever arm (mm), mounting
 // orientation (deg), offset, scale (SI per count), mean absolute error.
 IMUCAL_EXPORT std::string calibration_table(const Calibration& c);
+// The fit's physical table with ±1σ: scale (and its σ in ppm), non-orthogonality
+// and mounting (deg), offset, lever arm (mm), τ (ms), tilt (mrad); unidentified
+// parameters are printed as such, not as numbers.
+IMUCAL_EXPORT std::string fit_table(const FitSummary& s);
+// FitModel::best: one row per sensor and model.
+IMUCAL_EXPORT std::string model_comparison_table(const FitSummary& s);
 // Errors of `estimate` against `truth` per sensor: scale (ppm), misalignment (mrad),
 // offset, lever arm (mm), tilt (mrad).
 IMUCAL_EXPORT std::string truth_comparison_table(const Calibration& estimate, const Calibration& truth);

@@ -69,6 +69,10 @@ struct SyntheticOptions {
   Eigen::Vector3d field_base_uT = Eigen::Vector3d(20.0, 0.0, -44.0);  // Earth field in W
   double temperature_c = 25.0;
   double imu_repeat_prob = 0.0;            // probability a row repeats the previous IMU sample
+  // Outliers (a corrupted CAN frame, a bump): with this probability per row and
+  // sensor, every axis gets a uniform error in ±glitch_counts (then saturates).
+  double glitch_prob = 0.0;
+  double glitch_counts = 3000.0;
   std::uint64_t seed = 1;
 
   IMUCAL_EXPORT std::string validate() const;

@@ -1,10 +1,20 @@
+// The calibration engine (fit.hpp): sample selection, the Gauss–Newton / IRLS
+// loop over one or several logs, the model sub-problems and the covariance.
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
+#include <limits>
+
 #include <imucal/fit.hpp>
 #include <imucal/kinematics.hpp>
 
+#include "engine.hpp"
 #include "normal_equations.hpp"
+#include "reference_eval.hpp"
+#include "seed_model.hpp"
 
 namespace imucal {
 
@@ -18,282 +28,460 @@ std::string_view to_string(Termination t) noexcept {
   return "?";
 }
 
+std::string_view to_string(FitModel m) noexcept {
+  switch (m) {
+    case FitModel::affine: return "affine";
+    case FitModel::seed1: return "seed1";
+    case FitModel::seed2: return "seed2";
+    case FitModel::best: return "best";
+  }
+  return "?";
+}
+
+std::optional<FitModel> parse_fit_model(std::string_view s) noexcept {
+  for (FitModel m : {FitModel::affine, FitModel::seed1, FitModel::seed2, FitModel::best})
+    if (s == to_string(m)) return m;
+  return std::nullopt;
+}
+
+std::string_view to_string(RobustLoss l) noexcept {
+  switch (l) {
+    case RobustLoss::none: return "none";
+    case RobustLoss::huber: return "huber";
+    case RobustLoss::cauchy: return "cauchy";
+  }
+  return "?";
+}
+
+std::optional<RobustLoss> parse_robust_loss(std::string_view s) noexcept {
+  for (RobustLoss l : {RobustLoss::none, RobustLoss::huber, RobustLoss::cauchy})
+    if (s == to_string(l)) return l;
+  return std::nullopt;
+}
+
 std::string FitOptions::validate() const {
   if (!(gravity_m_s2 > 0) || !std::isfinite(gravity_m_s2)) return "gravity must be a positive number (m/s^2)";
   if (!(trim_start_s >= 0) || !(trim_end_s >= 0)) return "trim times must be >= 0";
+  if (!(settle_s >= 0) || !std::isfinite(settle_s)) return "settle_s must be >= 0";
+  if (!(time_offset_bound_s >= 0 && time_offset_bound_s <= 1.0)) return "time_offset_bound_s must be in [0, 1] s";
+  if (!std::isfinite(time_offset_s) || std::abs(time_offset_s) > std::max(time_offset_bound_s, 0.0) + 1e-12)
+    return "time_offset_s must lie within the bound time_offset_bound_s";
+  if (!(loss_scale >= 0) || !std::isfinite(loss_scale)) return "loss_scale must be >= 0 (0: the loss's default)";
+  if (!(correlation_block_s > 0) || !std::isfinite(correlation_block_s)) return "correlation_block_s must be > 0";
+  if (max_iterations < 1) return "max_iterations must be >= 1";
   for (const auto& s : sensors)
     if (!find_sensor(s)) return "unknown sensor '" + s + "' (expected acc1, acc2, gyr1, gyr2 or comp)";
   return reference.validate();
 }
 
+namespace detail {
+
 namespace {
 
-// Smallest rcond we still call well-conditioned; below it a parameter is not excited.
-constexpr double kMinRcond = 1e-10;
+constexpr double kHuberK = 1.345;   // 95 % efficiency at the normal distribution
+constexpr double kCauchyC = 2.385;  // same
+constexpr double kMadToSigma = 1.482602218505602;
+// Below this reciprocal condition the equilibrated system cannot be trusted at all.
+constexpr double kMinRcond = 1e-13;
 
-struct SensorSamples {
-  std::string name;
-  SensorKind kind;
-  std::vector<std::size_t> k;      // index into Motion
-  std::vector<Eigen::Vector3d> y;  // raw counts
-  std::size_t saturated = 0;
-};
-
-// The raw value range a sensor's integers can take, for saturation checks.
-std::pair<double, double> raw_limits(SensorKind kind) {
-  if (kind == SensorKind::mag) return {-2048.0, 2047.0};  // HMC5883L 12-bit
-  return {-32768.0, 32767.0};
+double loss_weight(RobustLoss l, double u, double c) {
+  switch (l) {
+    case RobustLoss::none: return 1.0;
+    case RobustLoss::huber: return std::abs(u) <= c ? 1.0 : c / std::abs(u);
+    case RobustLoss::cauchy: return 1.0 / (1.0 + (u / c) * (u / c));
+  }
+  return 1.0;
 }
 
-Residual residual_stats(const std::vector<Eigen::Vector3d>& e) {
-  Residual r;
-  if (e.empty()) return r;
-  for (const auto& v : e) {
-    r.mean_abs += v.cwiseAbs();
-    r.rms += v.cwiseAbs2();
+// 2ρ(u): equals u² for small u.
+double loss_value(RobustLoss l, double u, double c) {
+  switch (l) {
+    case RobustLoss::none: return u * u;
+    case RobustLoss::huber: return std::abs(u) <= c ? u * u : 2.0 * c * std::abs(u) - c * c;
+    case RobustLoss::cauchy: return c * c * std::log1p((u / c) * (u / c));
   }
-  r.mean_abs /= static_cast<double>(e.size());
-  r.rms = (r.rms / static_cast<double>(e.size())).cwiseSqrt();
-  return r;
-}
-
-// Gyro: three independent rows share the regressor [y, 1].
-std::optional<SensorCalibration> fit_gyro(const SensorSamples& s, const Motion& m, FitSummary& summary) {
-  detail::NormalEquations ne(12);
-  int idx[4];
-  double v[4];
-  for (std::size_t j = 0; j < s.k.size(); ++j) {
-    const Eigen::Vector3d w = omega_inner(m.state[s.k[j]]);
-    v[0] = s.y[j].x(), v[1] = s.y[j].y(), v[2] = s.y[j].z(), v[3] = 1.0;
-    for (int i = 0; i < 3; ++i) {
-      idx[0] = 3 * i, idx[1] = 3 * i + 1, idx[2] = 3 * i + 2, idx[3] = 9 + i;
-      ne.add_row(idx, v, 4, w[i]);
-    }
-  }
-  const auto sol = ne.solve();
-  if (!sol.ok || sol.rcond < kMinRcond) {
-    summary.warnings.push_back(fmt::format(
-        "{}: the motion does not determine all 12 gyro parameters (rcond {:.1e}); "
-        "use a profile whose rates reverse and change level on both axes",
-        s.name, sol.rcond));
-    if (!sol.ok) return std::nullopt;
-  }
-  SensorCalibration c;
-  c.kind = SensorKind::gyro;
-  c.unit = "rad/s";
-  c.model = "affine";
-  for (int i = 0; i < 3; ++i) {
-    c.map.M.row(i) = sol.x.segment<3>(3 * i).transpose();
-    c.map.b[i] = sol.x[9 + i];
-  }
-  std::vector<Eigen::Vector3d> e(s.k.size());
-  for (std::size_t j = 0; j < s.k.size(); ++j) e[j] = c.map.apply(s.y[j]) - omega_inner(m.state[s.k[j]]);
-  c.residual = residual_stats(e);
-  c.samples = s.k.size();
-  return c;
-}
-
-// Derivative of up_base with respect to the two tilt angles (3×2).
-Eigen::Matrix<double, 3, 2> up_jacobian(const Eigen::Vector2d& tilt) {
-  const double tx = tilt[0], ty = tilt[1];
-  Eigen::Matrix<double, 3, 2> J;
-  J << std::sin(ty) * std::sin(tx), -std::cos(ty) * std::cos(tx),  //
-      std::cos(tx), 0.0,                                           //
-      -std::cos(ty) * std::sin(tx), -std::sin(ty) * std::cos(tx);
-  return J;
-}
-
-// Accelerometers jointly: per sensor M (9), b (3), r (3); shared tilt (2).
-bool fit_accels(const std::vector<const SensorSamples*>& accels, const Motion& m, const FitOptions& o,
-                Calibration& out, FitSummary& summary) {
-  const int na = static_cast<int>(accels.size());
-  const int n_tilt = o.fit_base_tilt ? 2 : 0;
-  const int P = 15 * na + n_tilt;
-  const double g = o.gravity_m_s2;
-  Eigen::Vector2d tilt = Eigen::Vector2d::Zero();
-  Eigen::VectorXd x;
-  constexpr int kMaxIterations = 10;
-  bool converged = false;
-  int it = 0;
-  for (; it < kMaxIterations && !converged; ++it) {
-    const Eigen::Vector3d up0 = up_base<double>(tilt);
-    const Eigen::Matrix<double, 3, 2> J = up_jacobian(tilt);
-    detail::NormalEquations ne(P);
-    int idx[9];
-    double v[9];
-    for (int a = 0; a < na; ++a) {
-      const SensorSamples& s = *accels[a];
-      for (std::size_t j = 0; j < s.k.size(); ++j) {
-        const auto& st = m.state[s.k[j]];
-        const Eigen::Matrix3d C = C_inner_base(st.outer_rad, st.inner_rad);
-        const Eigen::Matrix3d K = lever_arm_matrix(st);
-        const Eigen::Vector3d gravity = g * (C * up0);
-        const Eigen::Matrix<double, 3, 2> CJ = g * (C * J);
-        for (int i = 0; i < 3; ++i) {
-          int n = 0;
-          for (int c = 0; c < 3; ++c) idx[n] = 15 * a + 3 * i + c, v[n++] = s.y[j][c];
-          idx[n] = 15 * a + 9 + i, v[n++] = 1.0;
-          for (int c = 0; c < 3; ++c) idx[n] = 15 * a + 12 + c, v[n++] = -K(i, c);
-          for (int c = 0; c < n_tilt; ++c) idx[n] = 15 * na + c, v[n++] = -CJ(i, c);
-          ne.add_row(idx, v, n, gravity[i]);
-        }
-      }
-    }
-    const auto sol = ne.solve();
-    if (!sol.ok) {
-      summary.warnings.push_back("accelerometers: the normal equations are singular; the motion does not excite "
-                                 "every accelerometer parameter");
-      return false;
-    }
-    if (sol.rcond < kMinRcond)
-      summary.warnings.push_back(
-          fmt::format("accelerometers: poorly conditioned (rcond {:.1e}); some parameters are barely excited",
-                      sol.rcond));
-    x = sol.x;
-    if (n_tilt) {
-      const Eigen::Vector2d step = x.tail<2>();
-      tilt += step;
-      converged = step.norm() < 1e-10;
-    } else {
-      converged = true;
-    }
-  }
-  summary.tilt_iterations = it;
-  if (!converged) summary.warnings.push_back("base tilt did not converge in 10 iterations");
-  out.base_tilt_rad = tilt;
-  const Eigen::Vector3d up = up_base<double>(tilt);
-  for (int a = 0; a < na; ++a) {
-    const SensorSamples& s = *accels[a];
-    SensorCalibration c;
-    c.kind = SensorKind::accel;
-    c.unit = "m/s^2";
-    c.model = "affine";
-    for (int i = 0; i < 3; ++i) {
-      c.map.M.row(i) = x.segment<3>(15 * a + 3 * i).transpose();
-      c.map.b[i] = x[15 * a + 9 + i];
-    }
-    const Eigen::Vector3d r = x.segment<3>(15 * a + 12);
-    c.lever_arm_m = r;
-    std::vector<Eigen::Vector3d> e(s.k.size());
-    for (std::size_t j = 0; j < s.k.size(); ++j)
-      e[j] = c.map.apply(s.y[j]) - specific_force_inner<double>(m.state[s.k[j]], r, up, g);
-    c.residual = residual_stats(e);
-    c.samples = s.k.size();
-    out.sensors[s.name] = c;
-  }
-  return converged;
+  return u * u;
 }
 
 }  // namespace
 
-Result<FitResult> fit_calibration(const RunLog& log, const FitOptions& o) {
-  if (const auto err = o.validate(); !err.empty()) return fail(Errc::invalid_data, err);
-  auto motion = reference_motion(log, o.reference);
-  if (!motion) return std::unexpected(motion.error());
-  const Motion& m = *motion;
+// ------------------------------------------------------------------ one pass
 
-  FitResult result;
-  FitSummary& summary = result.summary;
-  summary.rows = log.rows();
-  result.calibration.gravity_m_s2 = o.gravity_m_s2;
+void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) const {
+  const int P = layout_.P;
+  if (out.ne.unknowns() != P) out.ne = NormalEquations(P);
+  out.ne.clear();
+  const std::size_t nb = layout_.blocks.size();
+  out.cost.assign(nb, 0.0);
+  out.sum_abs.assign(nb, Eigen::Vector3d::Zero());
+  out.sum_sq.assign(nb, Eigen::Vector3d::Zero());
+  out.n.assign(nb, 0);
+  out.downweighted = 0;
+  const bool robust = options_.loss != RobustLoss::none;
+  if (robust) {
+    out.abs_residuals.resize(3 * nb);
+    for (auto& v : out.abs_residuals) v.clear();
+  }
+  if (final) {
+    out.scores.clear();
+    out.score_log.clear();
+    out.ref_sum.assign(nb, Eigen::Vector3d::Zero());
+    out.ref_sq.assign(nb, Eigen::Matrix3d::Zero());
+  }
+  const double c = options_.loss_scale > 0 ? options_.loss_scale
+                   : options_.loss == RobustLoss::cauchy ? kCauchyC
+                                                         : kHuberK;
+  const double g = options_.gravity_m_s2;
+  const Eigen::Vector3d up = up_base<double>(st.tilt);
+  const Eigen::Matrix<double, 3, 2> upJ = up_jacobian(st.tilt);
+  const bool any_accel = layout_.any_accel;
+  Eigen::VectorXd score;
+  if (final) score = Eigen::VectorXd::Zero(P);
 
-  std::vector<std::string> names = o.sensors.empty() ? log.sensors() : o.sensors;
-  for (const auto& n : names)
-    if (!log.has_sensor(n)) return fail(Errc::invalid_data, "the log has no sensor '" + n + "' (columns " + n + "_x/_y/_z)");
+  int idx[12];
+  double v[12];
+  for (std::size_t L = 0; L < logs_.size(); ++L) {
+    const LogSamples& ls = logs_[L];
+    const Motion& m = ls.motion;
+    const double tau = st.tau[L];
+    const int xt = layout_.tau[L];
+    long block_id = std::numeric_limits<long>::min();
+    for (std::size_t j = 0; j < ls.k.size(); ++j) {
+      const std::size_t k = ls.k[j];
+      if (final) {
+        const long id = static_cast<long>(std::floor((m.t_s[k] - m.t_s.front()) / options_.correlation_block_s));
+        if (id != block_id) {
+          if (block_id != std::numeric_limits<long>::min()) {
+            out.scores.push_back(score);
+            out.score_log.push_back(static_cast<int>(L));
+            score.setZero();
+          }
+          block_id = id;
+        }
+      }
+      const ShiftedState ss = state_at(m, k, m.t_s[k] + tau);
+      ReferenceAt ref;
+      evaluate_reference(ss, up, upJ, g, any_accel, ref);
+      for (std::size_t b = 0; b < layout_.blocks.size(); ++b) {
+        const Block& blk = layout_.blocks[b];
+        const Eigen::Vector3d& y = ls.y[blk.sensor][j];
+        if (!std::isfinite(y[0])) continue;
+        Eigen::Vector3d refv, dref;
+        if (blk.accel) {
+          refv = ref.K * blk.r + ref.g_up;
+          dref = specific_force_rate(ref, blk.r);
+        } else {
+          refv = ref.omega;
+          dref = ref.alpha;
+        }
+        const Eigen::Vector3d e = blk.map.M * y + blk.map.b - refv;
+        for (int i = 0; i < 3; ++i) {
+          const double u = e[i] / blk.sigma[i];
+          const double w = weighted ? loss_weight(options_.loss, u, c) : 1.0;
+          out.cost[b] += weighted ? blk.sigma[i] * blk.sigma[i] * loss_value(options_.loss, u, c) : e[i] * e[i];
+          if (w < 0.5) ++out.downweighted;
+          int n = 0;
+          for (int col = 0; col < 3; ++col) idx[n] = blk.x0 + 3 * i + col, v[n++] = y[col];
+          idx[n] = blk.x0 + 9 + i, v[n++] = 1.0;
+          double rhs;
+          if (blk.accel) {
+            for (int col = 0; col < 3; ++col) idx[n] = blk.x0 + 12 + col, v[n++] = -ref.K(i, col);
+            if (layout_.tilt >= 0)
+              for (int col = 0; col < 2; ++col) idx[n] = layout_.tilt + col, v[n++] = -ref.g_up_tilt(i, col);
+            rhs = ref.g_up[i];
+          } else {
+            rhs = ref.omega[i];
+          }
+          if (xt >= 0) idx[n] = xt, v[n++] = -dref[i];
+          out.ne.add_row(idx, v, n, rhs, w);
+          if (final)
+            for (int a = 0; a < n; ++a) score[idx[a]] += w * v[a] * e[i];
+        }
+        out.sum_abs[b] += e.cwiseAbs();
+        out.sum_sq[b] += e.cwiseAbs2();
+        ++out.n[b];
+        if (robust)
+          for (int i = 0; i < 3; ++i) out.abs_residuals[3 * b + i].push_back(std::abs(e[i]));
+        if (final) {
+          out.ref_sum[b] += refv;
+          out.ref_sq[b] += refv * refv.transpose();
+        }
+      }
+    }
+    if (final && block_id != std::numeric_limits<long>::min()) {
+      out.scores.push_back(score);
+      out.score_log.push_back(static_cast<int>(L));
+      score.setZero();
+    }
+  }
+}
+
+// ------------------------------------------------------------------ layout
+
+Engine::Engine(std::vector<LogSamples> logs, std::vector<SensorSpec> sensors, const FitOptions& o)
+    : logs_(std::move(logs)), sensors_(std::move(sensors)), options_(o) {}
+
+void Engine::make_layout(const std::vector<FitModel>& models) {
+  layout_ = Layout{};
+  int x = 0, t = 0;
+  for (std::size_t s = 0; s < sensors_.size(); ++s) {
+    Block b;
+    b.sensor = s;
+    b.name = sensors_[s].name;
+    b.kind = sensors_[s].kind;
+    b.accel = b.kind == SensorKind::accel;
+    b.model = models[s];
+    b.x0 = x;
+    b.t0 = t;
+    b.nt = model_block_size(b.model, b.accel);
+    x += affine_block_size(b.accel);
+    t += b.nt;
+    layout_.any_accel = layout_.any_accel || b.accel;
+    layout_.blocks.push_back(std::move(b));
+  }
+  layout_.tail_x0 = x;
+  layout_.tail_t0 = t;
+  if (layout_.any_accel && options_.fit_base_tilt) layout_.tilt = x, x += 2;
+  layout_.tau.assign(logs_.size(), -1);
+  if (options_.fit_time_offset && options_.time_offset_bound_s > 0)
+    for (auto& v : layout_.tau) v = x++;
+  layout_.P = x;
+  layout_.T = t + (x - layout_.tail_x0);
+}
+
+// θ → x and (optionally) J = ∂x/∂θ.
+void Engine::theta_to_x(const Eigen::VectorXd& theta, Eigen::VectorXd& x, Eigen::MatrixXd* J) const {
+  x.resize(layout_.P);
+  if (J) J->setZero(layout_.P, layout_.T);
+  Eigen::MatrixXd Jb;
+  for (const Block& b : layout_.blocks) {
+    const int na = affine_block_size(b.accel);
+    if (b.model == FitModel::affine) {
+      x.segment(b.x0, na) = theta.segment(b.t0, na);
+      if (J) J->block(b.x0, b.t0, na, na).setIdentity();
+    } else {
+      seed_to_affine(b.model, b.accel, theta.data() + b.t0, x.data() + b.x0, J ? &Jb : nullptr);
+      if (J) J->block(b.x0, b.t0, na, b.nt) = Jb;
+    }
+  }
+  const int tail = layout_.P - layout_.tail_x0;
+  x.segment(layout_.tail_x0, tail) = theta.segment(layout_.tail_t0, tail);
+  if (J) J->block(layout_.tail_x0, layout_.tail_t0, tail, tail).setIdentity();
+}
+
+void Engine::x_to_theta_start(const Eigen::VectorXd& x, Eigen::VectorXd& theta) const {
+  theta.resize(layout_.T);
+  for (const Block& b : layout_.blocks) {
+    const int na = affine_block_size(b.accel);
+    if (b.model == FitModel::affine) theta.segment(b.t0, na) = x.segment(b.x0, na);
+    else seed_from_affine(b.model, b.accel, x.data() + b.x0, theta.data() + b.t0);
+  }
+  const int tail = layout_.P - layout_.tail_x0;
+  theta.segment(layout_.tail_t0, tail) = x.segment(layout_.tail_x0, tail);
+}
+
+// ------------------------------------------------------------------ solve
+
+namespace {
+
+struct Equilibrated {
+  Eigen::VectorXd d;  // x = d ⊙ z
+  Eigen::LDLT<Eigen::MatrixXd> ldlt;
+  double rcond = 0;
+  bool ok = false;
+};
+
+Equilibrated equilibrate(const Eigen::MatrixXd& N) {
+  Equilibrated e;
+  const Eigen::Index n = N.rows();
+  e.d.resize(n);
+  for (Eigen::Index i = 0; i < n; ++i) e.d[i] = N(i, i) > 0 ? 1.0 / std::sqrt(N(i, i)) : 0.0;
+  const Eigen::MatrixXd S = e.d.asDiagonal() * N * e.d.asDiagonal();
+  e.ldlt.compute(S);
+  e.ok = e.ldlt.info() == Eigen::Success && e.ldlt.isPositive();
+  if (e.ok) e.rcond = e.ldlt.rcond();
+  e.ok = e.ok && e.rcond > kMinRcond && (e.d.array() > 0).all();
+  return e;
+}
+
+}  // namespace
+
+bool Engine::solve_affine(const NormalEquations& ne, Eigen::VectorXd& x, double& rcond) const {
+  const Equilibrated e = equilibrate(ne.matrix());
+  rcond = e.rcond;
+  if (!e.ok) return false;
+  x = e.d.asDiagonal() * e.ldlt.solve(e.d.asDiagonal() * ne.rhs());
+  return x.allFinite();
+}
+
+// ------------------------------------------------------------------ the loop
+
+RunOutput Engine::run(const std::vector<FitModel>& models) {
+  make_layout(models);
+  RunOutput out;
+  State st;
+  st.tilt.setZero();
+  st.tau.assign(logs_.size(), options_.time_offset_s);
+  for (Block& b : layout_.blocks) {
+    b.map = AffineModel::identity();
+    b.map.M.setZero();
+    b.r.setZero();
+    b.sigma.setOnes();
+  }
+  const double bound = options_.time_offset_bound_s;
+  const bool robust = options_.loss != RobustLoss::none;
+  PassResult pr;
+  Eigen::VectorXd theta;
+  bool have_theta = false;
+  double prev_cost = std::numeric_limits<double>::infinity();
+  int it = 0;
+  bool converged = false;
+  for (; it < options_.max_iterations && !converged; ++it) {
+    const bool weighted = robust && it > 0;
+    pass(st, weighted, false, pr);
+    double cost = 0;
+    for (double v : pr.cost) cost += v;
+    if (robust) {
+      // Robust scale per sensor axis from this pass's residuals (MAD), for the next pass.
+      for (std::size_t b = 0; b < layout_.blocks.size(); ++b)
+        for (int i = 0; i < 3; ++i) {
+          auto& r = pr.abs_residuals[3 * b + i];
+          if (r.empty()) continue;
+          std::nth_element(r.begin(), r.begin() + static_cast<long>(r.size() / 2), r.end());
+          const double s = kMadToSigma * r[r.size() / 2];
+          if (s > 0) layout_.blocks[b].sigma[i] = s;
+        }
+    }
+    Eigen::VectorXd xs;
+    double rcond = 0;
+    if (!solve_affine(pr.ne, xs, rcond)) {
+      out.termination = Termination::numerical_failure;
+      out.message = fmt::format("the normal equations are singular (rcond {:.1e}): the motion does not excite "
+                                "every parameter",
+                                rcond);
+      out.iterations = it + 1;
+      return out;
+    }
+    out.rcond = rcond;
+    // Keep τ inside its bound: clamp the step (a Gauss–Newton step that leaves is cut).
+    for (std::size_t L = 0; L < logs_.size(); ++L)
+      if (layout_.tau[L] >= 0) {
+        double& dt = xs[layout_.tau[L]];
+        dt = std::clamp(dt, -bound - st.tau[L], bound - st.tau[L]);
+      }
+    Eigen::VectorXd x = xs;
+    bool all_affine = true;
+    for (const Block& b : layout_.blocks) all_affine = all_affine && b.model == FitModel::affine;
+    if (!all_affine) {
+      x = solve_seed(pr.ne, xs, st, have_theta ? &theta : nullptr, theta, it == 0);
+      have_theta = true;
+    } else {
+      theta = xs;
+    }
+    // Update the state.
+    double max_dtau = 0, max_dtilt = 0;
+    for (Block& b : layout_.blocks) {
+      for (int i = 0; i < 3; ++i) {
+        b.map.M.row(i) = x.segment<3>(b.x0 + 3 * i).transpose();
+        b.map.b[i] = x[b.x0 + 9 + i];
+      }
+      if (b.accel) b.r = x.segment<3>(b.x0 + 12);
+    }
+    if (layout_.tilt >= 0) {
+      const Eigen::Vector2d step = x.segment<2>(layout_.tilt);
+      st.tilt += step;
+      max_dtilt = step.cwiseAbs().maxCoeff();
+    }
+    for (std::size_t L = 0; L < logs_.size(); ++L)
+      if (layout_.tau[L] >= 0) {
+        const double step = x[layout_.tau[L]];
+        st.tau[L] = std::clamp(st.tau[L] + step, -bound, bound);
+        max_dtau = std::max(max_dtau, std::abs(step));
+      }
+    // Tail entries of θ are increments; they are zero at the new linearisation point.
+    theta.segment(layout_.tail_t0, layout_.T - layout_.tail_t0).setZero();
+    const bool steps_small = max_dtau < 1e-8 && max_dtilt < 1e-10;
+    const bool cost_settled = std::abs(prev_cost - cost) <= 1e-9 * cost;
+    converged = it >= 1 && steps_small && (!robust || cost_settled);
+    prev_cost = cost;
+  }
+  out.iterations = it;
+  out.state = st;
+  out.theta = theta;
+  // Final pass at the solution: residuals, H, scores, excitation.
+  pass(st, robust, true, out.final_pass);
+  out.termination = converged ? Termination::converged : Termination::max_iterations;
+  out.message = converged ? fmt::format("converged in {} iterations", it)
+                          : fmt::format("no convergence in {} iterations", it);
+  for (std::size_t L = 0; L < logs_.size(); ++L)
+    if (layout_.tau[L] >= 0 && std::abs(st.tau[L]) >= bound * (1 - 1e-9))
+      out.warnings.push_back(fmt::format(
+          "log {}: the time offset sits at its search bound ({:+.1f} ms); widen the bound or check the clocks",
+          L + 1, st.tau[L] * 1e3));
+  out.layout = layout_;
+  if (options_.compute_stddev) covariance(out);
+  return out;
+}
+
+// ------------------------------------------------------------------ covariance
+
+void Engine::covariance(RunOutput& out) const {
+  const Layout& ly = out.layout;
+  const PassResult& pr = out.final_pass;
+  const int P = ly.P, T = ly.T;
+  Eigen::VectorXd x;
+  Eigen::MatrixXd J;
+  theta_to_x(out.theta, x, &J);
+  const Eigen::MatrixXd H = pr.ne.matrix();
+  // Score covariance over time blocks, with the neighbouring blocks' cross terms at
+  // Bartlett weight ½ (positive semi-definite) so correlation across a block edge counts.
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(P, P);
+  for (std::size_t i = 0; i < pr.scores.size(); ++i) {
+    S.noalias() += pr.scores[i] * pr.scores[i].transpose();
+    if (i + 1 < pr.scores.size() && pr.score_log[i] == pr.score_log[i + 1]) {
+      const Eigen::MatrixXd c = pr.scores[i] * pr.scores[i + 1].transpose();
+      S.noalias() += 0.5 * (c + c.transpose());
+    }
+  }
+  const double nblocks = static_cast<double>(pr.scores.size());
+  if (nblocks > 2) S *= nblocks / (nblocks - 1.0);  // the scores sum to zero at the optimum
+  const Eigen::MatrixXd A = J.transpose() * H * J;
+  const Eigen::MatrixXd B = J.transpose() * S * J;
+  Eigen::VectorXd a(T);
+  for (int i = 0; i < T; ++i) a[i] = A(i, i) > 0 ? 1.0 / std::sqrt(A(i, i)) : 0.0;
+  const Eigen::MatrixXd As = a.asDiagonal() * A * a.asDiagonal();
+  // Pseudo-inverse: an unexcited direction gets a huge but finite variance, flagged later.
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(As);
+  const Eigen::VectorXd ev = es.eigenvalues();
+  const double floor_ev = std::max(ev.maxCoeff(), 1.0) * 1e-15;
+  Eigen::VectorXd inv(T);
+  for (int i = 0; i < T; ++i) inv[i] = ev[i] > floor_ev ? 1.0 / ev[i] : 1.0 / floor_ev;
+  const Eigen::MatrixXd Ainv = a.asDiagonal() * es.eigenvectors() * inv.asDiagonal() *
+                               es.eigenvectors().transpose() * a.asDiagonal();
+  out.cov_theta = Ainv * B * Ainv;
+  out.cov_x = J * out.cov_theta * J.transpose();
+}
+
+// ------------------------------------------------------------------ result
+
+Result<std::vector<SensorSpec>> sensor_specs(const RunLog& first, const FitOptions& o,
+                                             std::vector<std::string>& warnings) {
+  std::vector<std::string> names = o.sensors.empty() ? first.sensors() : o.sensors;
   if (o.sensors.empty()) {
     const auto mag = std::find(names.begin(), names.end(), "comp");
     if (mag != names.end()) {
-      summary.warnings.push_back("comp: magnetometer calibration is not part of this fit yet; skipped");
+      warnings.push_back("comp: magnetometer calibration is not part of this fit; skipped");
       names.erase(mag);
     }
   } else if (std::find(names.begin(), names.end(), "comp") != names.end()) {
-    return fail(Errc::unsupported, "magnetometer (comp) calibration is not implemented yet");
+    return fail(Errc::unsupported, "the magnetometer (comp) is not calibrated by this fit");
   }
   if (names.empty()) return fail(Errc::invalid_data, "the log has no gyroscope or accelerometer columns to fit");
-
-  // Which motion entries carry a new IMU sample.
-  std::vector<bool> fresh(m.size(), true);
-  if (const auto* index = log.find("imu_data_index"); index && o.drop_repeated_imu_samples) {
-    double prev = std::numeric_limits<double>::quiet_NaN();
-    for (std::size_t k = 0; k < m.size(); ++k) {
-      const double v = (*index)[m.row[k]];
-      if (std::isfinite(v) && std::isfinite(prev)) {
-        if (v == prev) fresh[k] = false, ++summary.repeated_rows;
-        else if (v > prev + 1.5) ++summary.index_jumps;
-      }
-      if (std::isfinite(v)) prev = v;
-    }
-  }
-  const double t_lo = m.t_s.front() + o.trim_start_s, t_hi = m.t_s.back() - o.trim_end_s;
-
-  std::vector<SensorSamples> samples;
-  for (const auto& name : names) {
-    const SensorInfo* info = find_sensor(name);
-    SensorSamples s{name, info->kind, {}, {}, 0};
-    const auto& cx = log.at(info->columns[0]);
-    const auto& cy = log.at(info->columns[1]);
-    const auto& cz = log.at(info->columns[2]);
-    const auto [lo, hi] = raw_limits(info->kind);
-    s.k.reserve(m.size());
-    s.y.reserve(m.size());
-    for (std::size_t k = 0; k < m.size(); ++k) {
-      if (!fresh[k] || m.t_s[k] < t_lo || m.t_s[k] > t_hi) continue;
-      const std::size_t r = m.row[k];
-      const Eigen::Vector3d y(cx[r], cy[r], cz[r]);
-      if (!y.allFinite()) continue;
-      if (o.exclude_saturated && ((y.array() <= lo).any() || (y.array() >= hi).any())) {
-        ++s.saturated;
-        continue;
-      }
-      s.k.push_back(k);
-      s.y.push_back(y);
-    }
-    summary.saturated += s.saturated;
-    if (s.k.size() < 100)
-      return fail(Errc::invalid_data, fmt::format("{}: only {} usable samples (need at least 100)", name, s.k.size()));
-    samples.push_back(std::move(s));
-  }
-
-  bool ok = true;
-  std::vector<const SensorSamples*> accels;
-  for (const auto& s : samples) {
-    if (s.kind == SensorKind::gyro) {
-      auto c = fit_gyro(s, m, summary);
-      if (c) result.calibration.sensors[s.name] = *c;
-      else ok = false;
-    } else if (s.kind == SensorKind::accel) {
-      accels.push_back(&s);
-    }
-  }
-  if (!accels.empty()) {
-    Calibration acc;
-    const bool acc_ok = fit_accels(accels, m, o, acc, summary);
-    for (auto& [n, c] : acc.sensors) result.calibration.sensors[n] = c;
-    result.calibration.base_tilt_rad = acc.base_tilt_rad;
-    ok = ok && acc_ok && !acc.sensors.empty();
-  }
-  if (summary.index_jumps)
-    summary.warnings.push_back(fmt::format("imu_data_index jumped {} times: IMU samples were lost", summary.index_jumps));
-  summary.termination = ok ? Termination::converged : Termination::numerical_failure;
-  summary.message = ok ? "closed-form least squares solved" : "a linear system was singular";
-  summary.calibration = result.calibration;
-  if (o.log)
-    for (const auto& w : summary.warnings) o.log(w);
-  return result;
+  std::vector<SensorSpec> out;
+  for (const auto& n : names) out.push_back({n, find_sensor(n)->kind});
+  return out;
 }
 
-std::string FitSummary::brief() const {
-  std::string s = fmt::format("fit {}: {} rows, {} sensors", to_string(termination), rows, calibration.sensors.size());
-  if (repeated_rows) s += fmt::format(", {} repeated IMU rows dropped", repeated_rows);
-  if (saturated) s += fmt::format(", {} saturated samples dropped", saturated);
-  if (!message.empty()) s += " (" + message + ")";
-  return s;
-}
-
-std::string FitSummary::full() const {
-  std::string s = brief() + "\n";
-  for (const auto& w : warnings) s += "warning: " + w + "\n";
-  return s + calibration_table(calibration);
-}
+}  // namespace detail
 
 }  // namespace imucal

@@ -26,6 +26,12 @@ class NormalEquations {
   int unknowns() const { return static_cast<int>(r_.size()); }
   std::size_t rows() const { return rows_; }
   const Eigen::MatrixXd& matrix() const { return N_; }
+  const Eigen::VectorXd& rhs() const { return r_; }
+  void clear() {
+    N_.setZero();
+    r_.setZero();
+    rows_ = 0;
+  }
 
   struct Solution {
     Eigen::VectorXd x;

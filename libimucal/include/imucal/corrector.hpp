@@ -1,0 +1,58 @@
+#pragma once
+// Applying a calibration inside another program's loop: load the JSON once, then
+// correct each raw sample with no allocation, no lookup by name and no exceptions.
+//
+//   auto corr = imucal::ImuCorrector::load("cal.json");      // once
+//   const int gyr1 = imucal::ImuCorrector::slot("gyr1");      // once
+//   Eigen::Vector3d w = corr->apply(gyr1, raw_counts);        // per sample: M·raw + b
+//
+// Output is in the inner frame S, SI units (rad/s, m/s², µT). Value type, cheap to
+// copy; const member functions are safe to call from several threads at once.
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <limits>
+#include <string_view>
+
+#include <imucal/calibration.hpp>
+#include <imucal/error.hpp>
+#include <imucal/export.hpp>
+
+namespace imucal {
+
+class ImuCorrector {
+ public:
+  static constexpr int kSlots = 8;  // known_sensors() fits; the slot is its index there
+
+  ImuCorrector() = default;
+  // Takes the sensors of `c` that known_sensors() names; others are ignored.
+  IMUCAL_EXPORT explicit ImuCorrector(const Calibration& c);
+  // read_calibration() + the constructor.
+  IMUCAL_EXPORT static Result<ImuCorrector> load(const std::filesystem::path& path);
+
+  // Index of a sensor name in known_sensors(), -1 when unknown.
+  IMUCAL_EXPORT static int slot(std::string_view sensor) noexcept;
+  bool has(int slot) const noexcept { return slot >= 0 && slot < kSlots && present_[slot]; }
+
+  // Calibrated value M·raw + b; all NaN when the calibration has no such sensor.
+  Eigen::Vector3d apply(int slot, const Eigen::Vector3d& raw) const noexcept {
+    if (!has(slot)) return Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    return M_[slot] * raw + b_[slot];
+  }
+  void apply(int slot, const std::int16_t raw[3], double out_si[3]) const noexcept {
+    const Eigen::Vector3d v = apply(slot, Eigen::Vector3d(raw[0], raw[1], raw[2]));
+    out_si[0] = v[0], out_si[1] = v[1], out_si[2] = v[2];
+  }
+  // τ: the sample stamped t was taken at t + τ (s); 0 for an absent sensor.
+  double time_offset_s(int slot) const noexcept { return has(slot) ? tau_[slot] : 0.0; }
+
+ private:
+  std::array<Eigen::Matrix3d, kSlots> M_{};
+  std::array<Eigen::Vector3d, kSlots> b_{};
+  std::array<double, kSlots> tau_{};
+  std::array<bool, kSlots> present_{};
+};
+
+}  // namespace imucal

@@ -1,0 +1,111 @@
+#pragma once
+// The fit's engine: parameter layout, the Gauss–Newton / IRLS loop, the model
+// sub-problems and the covariance. Private to libimucal.
+//
+// Parameter vector x (what the normal equations are in): per sensor the affine
+// block (M row-major 9, b 3, accelerometers also the lever arm r 3), then the base
+// tilt increment (2, when fitted), then one τ increment per log (when fitted).
+// The model vector θ has the same layout with each sensor's block in its model's
+// own parameters (seed_model.hpp); x = x(θ). New parameter blocks (e.g. encoder
+// corrections) go into the tail beside tilt and τ: a column per residual row.
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include <imucal/fit.hpp>
+
+#include "normal_equations.hpp"
+#include "samples.hpp"
+
+namespace imucal::detail {
+
+struct SensorSpec {
+  std::string name;
+  SensorKind kind;
+};
+
+struct Block {
+  std::size_t sensor = 0;  // index into the engine's sensors and LogSamples::y
+  std::string name;
+  SensorKind kind = SensorKind::gyro;
+  bool accel = false;
+  FitModel model = FitModel::affine;
+  int x0 = 0;          // offset in x (affine block of 12 or 15)
+  int t0 = 0, nt = 0;  // offset and size in θ
+  AffineModel map;
+  Eigen::Vector3d r = Eigen::Vector3d::Zero();
+  Eigen::Vector3d sigma = Eigen::Vector3d::Ones();  // robust residual scale per axis
+};
+
+struct Layout {
+  std::vector<Block> blocks;
+  bool any_accel = false;
+  int tail_x0 = 0, tail_t0 = 0;
+  int tilt = -1;         // x index of the tilt increment, -1 when not fitted
+  std::vector<int> tau;  // x index of each log's τ increment, -1 when fixed
+  int P = 0, T = 0;      // sizes of x and θ
+};
+
+struct State {
+  Eigen::Vector2d tilt = Eigen::Vector2d::Zero();
+  std::vector<double> tau;
+};
+
+struct PassResult {
+  NormalEquations ne{0};
+  std::vector<double> cost;  // Σ loss per block, unit²
+  std::vector<Eigen::Vector3d> sum_abs, sum_sq;
+  std::vector<std::size_t> n;
+  std::vector<std::vector<double>> abs_residuals;  // [3·block + axis], robust loss only
+  std::size_t downweighted = 0;
+  // Final pass only:
+  std::vector<Eigen::VectorXd> scores;  // Σ Jᵀ·w·e per time block
+  std::vector<int> score_log;
+  std::vector<Eigen::Vector3d> ref_sum;  // excitation of the reference per block
+  std::vector<Eigen::Matrix3d> ref_sq;
+};
+
+struct RunOutput {
+  Termination termination = Termination::numerical_failure;
+  std::string message;
+  std::vector<std::string> warnings;
+  int iterations = 0;
+  double rcond = 0;
+  Layout layout;
+  State state;
+  Eigen::VectorXd theta;  // sensor blocks absolute, tail zero (increments at the solution)
+  PassResult final_pass;
+  Eigen::MatrixXd cov_theta, cov_x;  // empty when stddev is off
+};
+
+class Engine {
+ public:
+  Engine(std::vector<LogSamples> logs, std::vector<SensorSpec> sensors, const FitOptions& o);
+  // One full fit with the given model per sensor.
+  RunOutput run(const std::vector<FitModel>& models);
+  const std::vector<LogSamples>& logs() const { return logs_; }
+  const std::vector<SensorSpec>& sensors() const { return sensors_; }
+
+ private:
+  void make_layout(const std::vector<FitModel>& models);
+  void pass(const State& st, bool weighted, bool final, PassResult& out) const;
+  bool solve_affine(const NormalEquations& ne, Eigen::VectorXd& x, double& rcond) const;
+  // Minimises the normal equations' quadratic over the models' parameters (NLopt);
+  // returns x(θ) and sets theta. `previous` is the last iteration's θ, if any.
+  Eigen::VectorXd solve_seed(const NormalEquations& ne, const Eigen::VectorXd& x_affine, const State& st,
+                             const Eigen::VectorXd* previous, Eigen::VectorXd& theta, bool multi_start) const;
+  void theta_to_x(const Eigen::VectorXd& theta, Eigen::VectorXd& x, Eigen::MatrixXd* J) const;
+  void x_to_theta_start(const Eigen::VectorXd& x, Eigen::VectorXd& theta) const;
+  void covariance(RunOutput& out) const;
+
+  std::vector<LogSamples> logs_;
+  std::vector<SensorSpec> sensors_;
+  FitOptions options_;
+  Layout layout_;
+};
+
+Result<std::vector<SensorSpec>> sensor_specs(const RunLog& first, const FitOptions& o,
+                                             std::vector<std::string>& warnings);
+
+}  // namespace imucal::detail

@@ -1,0 +1,94 @@
+#include "samples.hpp"
+
+#include <cmath>
+#include <limits>
+
+namespace imucal::detail {
+
+std::pair<double, double> raw_limits(SensorKind kind) {
+  if (kind == SensorKind::mag) return {-2048.0, 2047.0};  // HMC5883L 12-bit
+  return {-32768.0, 32767.0};
+}
+
+Result<LogSamples> select_samples(const RunLog& log, const std::vector<std::string>& sensors,
+                                  const ReferenceOptions& reference, const SelectionOptions& o,
+                                  SelectionCounts& counts) {
+  auto motion = reference_motion(log, reference);
+  if (!motion) return std::unexpected(motion.error());
+  LogSamples out;
+  out.motion = std::move(*motion);
+  const Motion& m = out.motion;
+
+  std::vector<bool> fresh(m.size(), true);
+  if (const auto* index = log.find("imu_data_index"); index && o.drop_repeated_imu_samples) {
+    double prev = std::numeric_limits<double>::quiet_NaN();
+    for (std::size_t k = 0; k < m.size(); ++k) {
+      const double v = (*index)[m.row[k]];
+      if (std::isfinite(v) && std::isfinite(prev)) {
+        if (v == prev) fresh[k] = false, ++counts.repeated_rows;
+        else if (v > prev + 1.5) ++counts.index_jumps;
+      }
+      if (std::isfinite(v)) prev = v;
+    }
+  }
+  // Settling: rows within settle_s after a change of any commanded reference or mode.
+  if (o.settle_s > 0) {
+    double last_change = -std::numeric_limits<double>::infinity();
+    const char* names[] = {"x_w_ref", "y_w_ref", "x_angle_ref", "y_angle_ref", "x_control_mode", "y_control_mode"};
+    std::vector<const RunLog::Column*> cols;
+    for (const char* n : names)
+      if (const auto* c = log.find(n)) cols.push_back(c);
+    for (std::size_t k = 0; k < m.size(); ++k) {
+      if (k > 0)
+        for (const auto* c : cols) {
+          const double a = (*c)[m.row[k - 1]], b = (*c)[m.row[k]];
+          if (std::isfinite(a) != std::isfinite(b) || (std::isfinite(a) && a != b)) last_change = m.t_s[k];
+        }
+      if (m.t_s[k] - last_change < o.settle_s && fresh[k]) fresh[k] = false, ++counts.settling;
+    }
+  }
+  const double t_lo = m.t_s.front() + std::max(o.trim_start_s, o.edge_s);
+  const double t_hi = m.t_s.back() - std::max(o.trim_end_s, o.edge_s);
+
+  const std::size_t ns = sensors.size();
+  std::vector<const RunLog::Column*> cols(3 * ns);
+  std::vector<std::pair<double, double>> limits(ns);
+  for (std::size_t s = 0; s < ns; ++s) {
+    const SensorInfo* info = find_sensor(sensors[s]);
+    for (int i = 0; i < 3; ++i) cols[3 * s + i] = &log.at(info->columns[i]);
+    limits[s] = raw_limits(info->kind);
+  }
+  out.y.assign(ns, {});
+  out.count.assign(ns, 0);
+  for (auto& v : out.y) v.reserve(m.size());
+  out.k.reserve(m.size());
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (std::size_t k = 0; k < m.size(); ++k) {
+    if (!fresh[k] || m.t_s[k] < t_lo || m.t_s[k] > t_hi) continue;
+    const std::size_t r = m.row[k];
+    bool any = false;
+    for (std::size_t s = 0; s < ns; ++s) {
+      Eigen::Vector3d y((*cols[3 * s])[r], (*cols[3 * s + 1])[r], (*cols[3 * s + 2])[r]);
+      if (!y.allFinite()) {
+        y.setConstant(nan);
+      } else if (o.exclude_saturated &&
+                 ((y.array() <= limits[s].first).any() || (y.array() >= limits[s].second).any())) {
+        ++counts.saturated;
+        y.setConstant(nan);
+      } else {
+        any = true;
+      }
+      out.y[s].push_back(y);
+    }
+    if (!any) {
+      for (auto& v : out.y) v.pop_back();
+      continue;
+    }
+    out.k.push_back(static_cast<std::uint32_t>(k));
+    for (std::size_t s = 0; s < ns; ++s)
+      if (std::isfinite(out.y[s].back()[0])) ++out.count[s];
+  }
+  return out;
+}
+
+}  // namespace imucal::detail

@@ -1,0 +1,46 @@
+#pragma once
+// Sample selection for the fit and for validation: which rows of a run log carry a
+// new, unsaturated IMU sample away from the run's ends and from reference changes.
+// Private to libimucal.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <imucal/error.hpp>
+#include <imucal/reference.hpp>
+#include <imucal/run_log.hpp>
+#include <imucal/sensors.hpp>
+
+namespace imucal::detail {
+
+struct SelectionOptions {
+  bool drop_repeated_imu_samples = true;
+  bool exclude_saturated = true;
+  double trim_start_s = 0, trim_end_s = 0;
+  double settle_s = 0;
+  double edge_s = 0;  // keep t + τ inside the run for |τ| ≤ edge_s
+};
+
+struct SelectionCounts {
+  std::size_t repeated_rows = 0, index_jumps = 0, saturated = 0, settling = 0;
+};
+
+// One log's samples: the motion, the rows used by any sensor (motion indices) and,
+// per sensor, the raw value per used row (NaN where that sensor's sample is excluded).
+struct LogSamples {
+  Motion motion;
+  std::vector<std::uint32_t> k;
+  std::vector<std::vector<Eigen::Vector3d>> y;  // [sensor][row]
+  std::vector<std::size_t> count;               // usable samples per sensor
+};
+
+// The integer range of a sensor kind's raw values.
+std::pair<double, double> raw_limits(SensorKind kind);
+
+Result<LogSamples> select_samples(const RunLog& log, const std::vector<std::string>& sensors,
+                                  const ReferenceOptions& reference, const SelectionOptions& o,
+                                  SelectionCounts& counts);
+
+}  // namespace imucal::detail

@@ -1,0 +1,172 @@
+// validate_calibration() and apply_calibration(): the fit's reference, evaluated
+// with a finished calibration.
+
+#include <cmath>
+#include <fmt/format.h>
+#include <limits>
+
+#include <imucal/kinematics.hpp>
+#include <imucal/validation.hpp>
+
+#include "reference_eval.hpp"
+#include "samples.hpp"
+
+namespace imucal {
+
+std::string ValidationOptions::validate() const {
+  if (!(trim_start_s >= 0) || !(trim_end_s >= 0)) return "trim times must be >= 0";
+  if (!(settle_s >= 0)) return "settle_s must be >= 0";
+  for (const auto& s : sensors)
+    if (!find_sensor(s)) return "unknown sensor '" + s + "'";
+  return reference.validate();
+}
+
+namespace {
+
+struct Chosen {
+  std::string name;
+  const SensorCalibration* cal;
+};
+
+Result<std::vector<Chosen>> choose(const Calibration& c, const RunLog& log, const ValidationOptions& o) {
+  std::vector<Chosen> out;
+  if (o.sensors.empty()) {
+    for (const auto& info : known_sensors()) {
+      const auto it = c.sensors.find(std::string(info.name));
+      if (it == c.sensors.end() || !log.has_sensor(info.name) || info.kind == SensorKind::mag) continue;
+      out.push_back({it->first, &it->second});
+    }
+    if (out.empty()) return fail(Errc::invalid_data, "the log has none of the calibration's gyroscopes or accelerometers");
+  } else {
+    for (const auto& n : o.sensors) {
+      const auto it = c.sensors.find(n);
+      if (it == c.sensors.end()) return fail(Errc::invalid_data, "the calibration has no sensor '" + n + "'");
+      if (!log.has_sensor(n)) return fail(Errc::invalid_data, "the log has no sensor '" + n + "'");
+      if (it->second.kind == SensorKind::mag)
+        return fail(Errc::unsupported, "validation of the magnetometer needs the local field; not supported here");
+      out.push_back({n, &it->second});
+    }
+  }
+  return out;
+}
+
+Eigen::Vector3d reference_value(const detail::LogSamples& ls, std::size_t k, const SensorCalibration& s,
+                                const Eigen::Vector3d& up, const Eigen::Matrix<double, 3, 2>& upJ, double g) {
+  const Motion& m = ls.motion;
+  const detail::ShiftedState ss = detail::state_at(m, k, m.t_s[k] + s.time_offset_s);
+  detail::ReferenceAt ref;
+  const bool accel = s.kind == SensorKind::accel;
+  detail::evaluate_reference(ss, up, upJ, g, accel, ref);
+  if (!accel) return ref.omega;
+  const Eigen::Vector3d r = s.lever_arm_m.value_or(Eigen::Vector3d::Zero());
+  return ref.K * r + ref.g_up;
+}
+
+Result<detail::LogSamples> samples_for(const RunLog& log, const ValidationOptions& o,
+                                       const std::vector<Chosen>& chosen) {
+  std::vector<std::string> names;
+  double edge = 0;
+  for (const auto& s : chosen) names.push_back(s.name), edge = std::max(edge, std::abs(s.cal->time_offset_s));
+  detail::SelectionOptions sel;
+  sel.drop_repeated_imu_samples = o.drop_repeated_imu_samples;
+  sel.exclude_saturated = o.exclude_saturated;
+  sel.trim_start_s = o.trim_start_s;
+  sel.trim_end_s = o.trim_end_s;
+  sel.settle_s = o.settle_s;
+  sel.edge_s = edge;
+  detail::SelectionCounts counts;
+  return detail::select_samples(log, names, o.reference, sel, counts);
+}
+
+}  // namespace
+
+Result<ValidationSummary> validate_calibration(const Calibration& c, const RunLog& log, const ValidationOptions& o) {
+  if (const auto err = o.validate(); !err.empty()) return fail(Errc::invalid_data, err);
+  auto chosen = choose(c, log, o);
+  if (!chosen) return std::unexpected(chosen.error());
+  auto ls = samples_for(log, o, *chosen);
+  if (!ls) return std::unexpected(ls.error());
+  const Eigen::Vector3d up = up_base<double>(c.base_tilt_rad);
+  const Eigen::Matrix<double, 3, 2> upJ = detail::up_jacobian(c.base_tilt_rad);
+  ValidationSummary out;
+  out.rows = log.rows();
+  for (std::size_t s = 0; s < chosen->size(); ++s) {
+    const SensorCalibration& cal = *(*chosen)[s].cal;
+    SensorErrors e;
+    e.kind = cal.kind;
+    e.unit = cal.unit;
+    for (std::size_t j = 0; j < ls->k.size(); ++j) {
+      const Eigen::Vector3d& y = ls->y[s][j];
+      if (!std::isfinite(y[0])) continue;
+      const Eigen::Vector3d d = cal.map.apply(y) - reference_value(*ls, ls->k[j], cal, up, upJ, c.gravity_m_s2);
+      e.errors.mean_abs += d.cwiseAbs();
+      e.errors.rms += d.cwiseAbs2();
+      ++e.samples;
+    }
+    if (e.samples) {
+      e.errors.mean_abs /= static_cast<double>(e.samples);
+      e.errors.rms = (e.errors.rms / static_cast<double>(e.samples)).cwiseSqrt();
+    }
+    out.sensors[(*chosen)[s].name] = e;
+  }
+  return out;
+}
+
+std::string ValidationSummary::table() const {
+  std::string s = fmt::format("{:<6} {:<4} {:>13} {:>13} {:<6} {:>8}\n", "sensor", "axis", "mean_abs", "rms", "unit",
+                              "samples");
+  static constexpr char kAxis[] = {'x', 'y', 'z'};
+  for (const auto& [name, e] : sensors)
+    for (int i = 0; i < 3; ++i)
+      s += fmt::format("{:<6} {:<4} {:>13.5e} {:>13.5e} {:<6} {:>8}\n", i == 0 ? name : "", kAxis[i],
+                       e.errors.mean_abs[i], e.errors.rms[i], e.unit, e.samples);
+  return s;
+}
+
+Result<RunLog> apply_calibration(const Calibration& c, const RunLog& log, const ValidationOptions& o) {
+  if (const auto err = o.validate(); !err.empty()) return fail(Errc::invalid_data, err);
+  auto chosen = choose(c, log, o);
+  if (!chosen) return std::unexpected(chosen.error());
+  auto ls = samples_for(log, o, *chosen);
+  if (!ls) return std::unexpected(ls.error());
+  const Motion& m = ls->motion;
+  const std::size_t n = m.size();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  RunLog out;
+  out.metadata = log.metadata;
+  out.set_meta("calibration", "applied by imucal; calibrated = matrix*raw + offset in frame S, SI units");
+  RunLog::Column t(n), ax(n), ay(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    t[k] = m.t_s[k];
+    ax[k] = log.at("x_angle_meas")[m.row[k]];
+    ay[k] = log.at("y_angle_meas")[m.row[k]];
+  }
+  out.set("t", std::move(t));
+  out.set("x_angle_meas", std::move(ax));
+  out.set("y_angle_meas", std::move(ay));
+  const Eigen::Vector3d up = up_base<double>(c.base_tilt_rad);
+  const Eigen::Matrix<double, 3, 2> upJ = detail::up_jacobian(c.base_tilt_rad);
+  static constexpr char kAxis[] = {'x', 'y', 'z'};
+  for (std::size_t s = 0; s < chosen->size(); ++s) {
+    const auto& [name, cal] = (*chosen)[s];
+    const std::string unit = cal->kind == SensorKind::gyro ? "rad_s" : "m_s2";
+    std::vector<RunLog::Column> value(3, RunLog::Column(n, nan)), ref(3, RunLog::Column(n, nan));
+    for (std::size_t k = 0; k < n; ++k) {
+      const Eigen::Vector3d r = reference_value(*ls, k, *cal, up, upJ, c.gravity_m_s2);
+      for (int i = 0; i < 3; ++i) ref[i][k] = r[i];
+    }
+    for (std::size_t j = 0; j < ls->k.size(); ++j) {
+      const Eigen::Vector3d& y = ls->y[s][j];
+      if (!std::isfinite(y[0])) continue;
+      const Eigen::Vector3d v = cal->map.apply(y);
+      for (int i = 0; i < 3; ++i) value[i][ls->k[j]] = v[i];
+    }
+    for (int i = 0; i < 3; ++i) {
+      out.set(fmt::format("{}_{}_{}", name, kAxis[i], unit), std::move(value[i]));
+      out.set(fmt::format("{}_ref_{}_{}", name, kAxis[i], unit), std::move(ref[i]));
+    }
+  }
+  return out;
+}
+
+}  // namespace imucal
