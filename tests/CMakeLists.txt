@@ -23,6 +23,8 @@ endfunction()
 gimbalcal_test_suite(imucal_tests imucal unit GimbalCal::imucal)
 gimbalcal_test_suite(gimbal_tests gimbal unit GimbalCal::gimbal Threads::Threads)
 gimbalcal_test_suite(system_tests system system GimbalCal::gimbal)
+# Statistical system tests that take more than ~10 s under ASan (CI's sanitizer job skips label `slow`).
+gimbalcal_test_suite(slow_tests slow slow GimbalCal::imucal fmt::fmt)
 
 # The tools' behaviour as a user meets it (exit codes, messages, files): shell scripts.
 if(GIMBALCAL_BUILD_TOOLS)

@@ -129,13 +129,20 @@ class AxisTruth {
   void advance(double t, double& angle, double& rate, double& accel) {
     constexpr double kStep = 2.5e-4;
     while (t_ < t) {
-      const double h = std::min(kStep, t - t_);
-      const double c = command(t_);
+      // Steps end on every query time, segment boundary and ramp end, so the truth
+      // does not depend on the query grid (an IMU sampled at t + τ sees the same motion).
+      double t_next = std::min(t_ + kStep, t);
+      const auto next = std::upper_bound(seg_end_.begin(), seg_end_.end(), t_);
+      if (next != seg_end_.end() && *next < t_next && *next - t_ > 1e-12) t_next = *next;
+      const double c = command(0.5 * (t_ + t_next));  // the step's command, robust to rounding at a boundary
+      const double gap = std::abs(c - base_);
+      if (gap > 1e-15 && gap < a_max_ * (t_next - t_) && gap / a_max_ > 1e-12) t_next = t_ + gap / a_max_;
+      const double h = t_next - t_;
       const double dr = std::clamp(c - base_, -a_max_ * h, a_max_ * h);
       ramp_ = dr / h;
       const double r0 = rate_at(t_, base_);
       base_ += dr;
-      t_ += h;
+      t_ = t_next;
       angle_ += 0.5 * h * (r0 + rate_at(t_, base_));
     }
     angle = angle_;

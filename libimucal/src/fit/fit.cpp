@@ -172,7 +172,7 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
           dref = specific_force_rate(ref, blk.r);
         } else {
           refv = ref.omega;
-          dref = ref.alpha;
+          dref = ref.d_omega;
         }
         const Eigen::Vector3d e = blk.map.M * y + blk.map.b - refv;
         for (int i = 0; i < 3; ++i) {

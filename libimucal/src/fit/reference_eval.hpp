@@ -5,7 +5,7 @@
 // The per-row motion (reference.hpp) is smooth (a local polynomial fit), so it is
 // interpolated between rows: the angle by a cubic Hermite from angle and rate, the
 // rate by a cubic Hermite from rate and acceleration, the acceleration linearly.
-// d(state)/dτ = (rate, accel, jerk) per axis, jerk the slope of the acceleration.
+// d(state)/dτ is the derivative of these interpolants (exact for the function fitted).
 // New parameters that act on the state (e.g. encoder corrections) enter the same
 // way: their Jacobian d(state)/dp chained through the reference's Jacobian.
 
@@ -21,7 +21,11 @@ namespace imucal::detail {
 
 struct ShiftedState {
   GimbalState<double> s;
-  double outer_jerk_rad_s3 = 0, inner_jerk_rad_s3 = 0;
+  // d/dt of the interpolated angle, rate and acceleration (not the state's own rate
+  // and acceleration: the derivative must be that of the function the fit evaluates,
+  // or Gauss–Newton's fixed point is biased).
+  double d_outer_rad = 0, d_outer_rate = 0, d_outer_accel = 0;
+  double d_inner_rad = 0, d_inner_rate = 0, d_inner_accel = 0;
 };
 
 // `hint` is a row near t; returns the state at t (clamped to the run's ends).
@@ -34,26 +38,34 @@ inline ShiftedState state_at(const Motion& m, std::size_t hint, double t) {
   const double u = std::clamp((t - m.t_s[j]) / h, 0.0, 1.0);
   const double u2 = u * u, u3 = u2 * u;
   const double h00 = 2 * u3 - 3 * u2 + 1, h10 = u3 - 2 * u2 + u, h01 = -2 * u3 + 3 * u2, h11 = u3 - u2;
+  // d/dt of the basis (÷h applied below).
+  const double d00 = 6 * u2 - 6 * u, d10 = 3 * u2 - 4 * u + 1, d01 = -6 * u2 + 6 * u, d11 = 3 * u2 - 2 * u;
   const auto& a = m.state[j];
   const auto& b = m.state[j + 1];
+  const auto herm = [&](double p0, double m0, double p1, double m1, double& value, double& deriv) {
+    value = h00 * p0 + h10 * h * m0 + h01 * p1 + h11 * h * m1;
+    deriv = (d00 * p0 + d10 * h * m0 + d01 * p1 + d11 * h * m1) / h;
+  };
   ShiftedState r;
   auto& s = r.s;
-  s.outer_rad = h00 * a.outer_rad + h10 * h * a.outer_rate_rad_s + h01 * b.outer_rad + h11 * h * b.outer_rate_rad_s;
-  s.inner_rad = h00 * a.inner_rad + h10 * h * a.inner_rate_rad_s + h01 * b.inner_rad + h11 * h * b.inner_rate_rad_s;
-  s.outer_rate_rad_s = h00 * a.outer_rate_rad_s + h10 * h * a.outer_accel_rad_s2 + h01 * b.outer_rate_rad_s +
-                       h11 * h * b.outer_accel_rad_s2;
-  s.inner_rate_rad_s = h00 * a.inner_rate_rad_s + h10 * h * a.inner_accel_rad_s2 + h01 * b.inner_rate_rad_s +
-                       h11 * h * b.inner_accel_rad_s2;
+  herm(a.outer_rad, a.outer_rate_rad_s, b.outer_rad, b.outer_rate_rad_s, s.outer_rad, r.d_outer_rad);
+  herm(a.inner_rad, a.inner_rate_rad_s, b.inner_rad, b.inner_rate_rad_s, s.inner_rad, r.d_inner_rad);
+  herm(a.outer_rate_rad_s, a.outer_accel_rad_s2, b.outer_rate_rad_s, b.outer_accel_rad_s2, s.outer_rate_rad_s,
+       r.d_outer_rate);
+  herm(a.inner_rate_rad_s, a.inner_accel_rad_s2, b.inner_rate_rad_s, b.inner_accel_rad_s2, s.inner_rate_rad_s,
+       r.d_inner_rate);
   s.outer_accel_rad_s2 = (1 - u) * a.outer_accel_rad_s2 + u * b.outer_accel_rad_s2;
   s.inner_accel_rad_s2 = (1 - u) * a.inner_accel_rad_s2 + u * b.inner_accel_rad_s2;
-  r.outer_jerk_rad_s3 = (b.outer_accel_rad_s2 - a.outer_accel_rad_s2) / h;
-  r.inner_jerk_rad_s3 = (b.inner_accel_rad_s2 - a.inner_accel_rad_s2) / h;
+  r.d_outer_accel = (b.outer_accel_rad_s2 - a.outer_accel_rad_s2) / h;
+  r.d_inner_accel = (b.inner_accel_rad_s2 - a.inner_accel_rad_s2) / h;
   return r;
 }
 
 // Everything the residual rows of one sample need, computed once for all sensors.
 struct ReferenceAt {
-  Eigen::Vector3d omega, alpha, alpha_dot;  // ω_S, α_S = dω/dt, dα/dt
+  Eigen::Vector3d omega, alpha;             // ω_S, α_S
+  Eigen::Vector3d d_omega, d_alpha;         // their derivatives along the interpolated state (d/dτ)
+  Eigen::Vector3d d_g_up;                   // d(g_up)/dτ
   Eigen::Matrix3d C;                        // C_SW
   Eigen::Matrix3d K;                        // lever-arm matrix [ω]×² + [α]×
   Eigen::Vector3d g_up;                     // g·C_SW·up_W (specific force of gravity)
@@ -83,31 +95,35 @@ inline void evaluate_reference(const ShiftedState& st, const Eigen::Vector3d& up
   const double c = std::cos(s.inner_rad), sn = std::sin(s.inner_rad);
   const double wo = s.outer_rate_rad_s, wi = s.inner_rate_rad_s;
   const double ao = s.outer_accel_rad_s2, ai = s.inner_accel_rad_s2;
+  const double dti = st.d_inner_rad, dwo = st.d_outer_rate, dwi = st.d_inner_rate;
   out.omega = Eigen::Vector3d(c * wo, wi, sn * wo);
   out.alpha = Eigen::Vector3d(c * ao - sn * wi * wo, ai, sn * ao + c * wi * wo);
+  out.d_omega = Eigen::Vector3d(-sn * dti * wo + c * dwo, dwi, c * dti * wo + sn * dwo);
   if (!need_accel) return;
-  const double jo = st.outer_jerk_rad_s3, ji = st.inner_jerk_rad_s3;
-  // d/dt of α_S (conventions.md) along the motion.
-  out.alpha_dot = Eigen::Vector3d(c * jo - 2 * sn * wi * ao - c * wi * wi * wo - sn * ai * wo, ji,
-                                  sn * jo + 2 * c * wi * ao - sn * wi * wi * wo + c * ai * wo);
+  const double dao = st.d_outer_accel, dai = st.d_inner_accel;
+  const double ww = wi * wo, dww = dwi * wo + wi * dwo;
+  out.d_alpha = Eigen::Vector3d(-sn * dti * ao + c * dao - c * dti * ww - sn * dww, dai,
+                                c * dti * ao + sn * dao - sn * dti * ww + c * dww);
   const double co = std::cos(s.outer_rad), so = std::sin(s.outer_rad);
   // C_SW = Ry(θ_in)·Rx(θ_out)
-  Eigen::Matrix3d rx, ry;
+  Eigen::Matrix3d rx, ry, drx, dry;
   rx << 1, 0, 0, 0, co, so, 0, -so, co;
   ry << c, 0, -sn, 0, 1, 0, sn, 0, c;
+  drx << 0, 0, 0, 0, -so, co, 0, -co, -so;
+  dry << -sn, 0, -c, 0, 0, 0, c, 0, -sn;
   out.C = ry * rx;
   const Eigen::Matrix3d wx = skew(out.omega);
   out.K = wx * wx + skew(out.alpha);
   out.g_up = g * (out.C * up_W);
   out.g_up_tilt = g * (out.C * up_J);
+  out.d_g_up = g * ((dry * rx * dti + ry * drx * st.d_outer_rad) * up_W);
 }
 
-// d(specific force at lever arm r)/dτ: the time derivative of ω×(ω×r) + α×r + g·C·up,
-// with dC_SW/dt = −[ω]×·C_SW.
+// d(specific force at lever arm r)/dτ along the interpolated state.
 inline Eigen::Vector3d specific_force_rate(const ReferenceAt& ref, const Eigen::Vector3d& r) {
   const Eigen::Vector3d& w = ref.omega;
-  const Eigen::Vector3d& a = ref.alpha;
-  return a.cross(w.cross(r)) + w.cross(a.cross(r)) + ref.alpha_dot.cross(r) - w.cross(ref.g_up);
+  const Eigen::Vector3d& dw = ref.d_omega;
+  return dw.cross(w.cross(r)) + w.cross(dw.cross(r)) + ref.d_alpha.cross(r) + ref.d_g_up;
 }
 
 }  // namespace imucal::detail
