@@ -13,5 +13,7 @@ struct Command {
 };
 
 Command add_fit_command(CLI::App& parent);
+Command add_validate_command(CLI::App& parent);
+Command add_apply_command(CLI::App& parent);
 
 }  // namespace imucal_fit

@@ -7,8 +7,10 @@
 #include <imucal/calibration.hpp>
 #include <imucal/fit.hpp>
 #include <imucal/run_log.hpp>
-#include <string>
+#include <algorithm>
+#include <cmath>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "cli.hpp"
@@ -27,6 +29,10 @@ struct Args {
   std::string format = "text";
   double gravity = imucal::kStandardGravity;
   double trim_start_s = 0, trim_end_s = 0;
+  std::vector<double> trim;
+  std::string model = "affine", loss = "none";
+  double loss_scale = 0, tau_bound_ms = 20, time_offset_ms = 0, settle_ms = 0;
+  bool no_time_offset = false, no_stddev = false;
   bool no_tilt = false;
   bool quiet = false, verbose = false;
 };
@@ -36,31 +42,40 @@ int run_fit(const Args& a) {
   o.sensors = a.sensors;
   o.gravity_m_s2 = a.gravity;
   o.fit_base_tilt = !a.no_tilt;
-  o.trim_start_s = a.trim_start_s;
-  o.trim_end_s = a.trim_end_s;
+  o.trim_start_s = a.trim.size() == 2 ? a.trim[0] : a.trim_start_s;
+  o.trim_end_s = a.trim.size() == 2 ? a.trim[1] : a.trim_end_s;
+  o.model = *imucal::parse_fit_model(a.model);
+  o.loss = *imucal::parse_robust_loss(a.loss);
+  o.loss_scale = a.loss_scale;
+  o.fit_time_offset = !a.no_time_offset;
+  o.time_offset_bound_s = std::max(a.tau_bound_ms * 1e-3, std::abs(a.time_offset_ms) * 1e-3);
+  o.time_offset_s = a.time_offset_ms * 1e-3;
+  o.settle_s = a.settle_ms * 1e-3;
+  o.compute_stddev = !a.no_stddev;
   o.reference.rate_source = *imucal::parse_rate_source(a.rate_source);
   if (a.verbose) o.log = [](std::string_view s) { fmt::print(stderr, "imucal-fit: {}\n", s); };
   if (const auto err = o.validate(); !err.empty()) {
     fmt::print(stderr, "imucal-fit: {}\n", err);
     return cli::kUsage;
   }
-  if (a.logs.size() != 1) {
-    fmt::print(stderr, "imucal-fit: fitting several logs together is not supported yet; give one RUN.csv\n");
-    return cli::kUsage;
+  std::vector<imucal::RunLog> logs;
+  for (const auto& path : a.logs) {
+    imucal::ReadLogReport report;
+    auto log = imucal::read_run_log(path, {}, &report);
+    if (!log) {
+      fmt::print(stderr, "imucal-fit: {}\n", log.error().what());
+      return cli::kRuntimeFailure;
+    }
+    if (!a.quiet)
+      for (const auto& w : report.warnings) fmt::print(stderr, "imucal-fit: warning: {}\n", w);
+    if (!a.quiet)
+      fmt::print(stderr, "imucal-fit: {}: {} rows, sensors: {}\n", path, log->rows(), fmt::join(log->sensors(), " "));
+    logs.push_back(std::move(*log));
   }
-  imucal::ReadLogReport report;
-  auto log = imucal::read_run_log(a.logs[0], {}, &report);
-  if (!log) {
-    fmt::print(stderr, "imucal-fit: {}\n", log.error().what());
-    return cli::kRuntimeFailure;
-  }
-  if (!a.quiet)
-    for (const auto& w : report.warnings) fmt::print(stderr, "imucal-fit: warning: {}\n", w);
-  if (!a.quiet) fmt::print(stderr, "imucal-fit: {}: {} rows, sensors: {}\n", a.logs[0], log->rows(), fmt::join(log->sensors(), " "));
 
-  auto result = imucal::fit_calibration(*log, o);
+  auto result = imucal::fit_calibration(logs, o);
   if (!result) {
-    fmt::print(stderr, "imucal-fit: {}: {}\n", a.logs[0], result.error().what());
+    fmt::print(stderr, "imucal-fit: {}\n", result.error().what());
     return cli::kRuntimeFailure;
   }
   const auto& summary = result->summary;
@@ -86,7 +101,8 @@ int run_fit(const Args& a) {
   if (a.format == "json") {
     if (a.output != "-") std::fputs(imucal::format_calibration(result->calibration).c_str(), stdout);
   } else {
-    std::fputs(imucal::calibration_table(result->calibration).c_str(), stdout);
+    if (!summary.comparison.empty()) std::fputs((imucal::model_comparison_table(summary) + "\n").c_str(), stdout);
+    std::fputs(imucal::fit_table(summary).c_str(), stdout);
   }
   if (!a.truth.empty()) {
     auto truth = imucal::read_calibration(a.truth);
@@ -104,7 +120,35 @@ int run_fit(const Args& a) {
 Command add_fit_command(CLI::App& parent) {
   auto a = std::make_shared<Args>();
   auto* fit = parent.add_subcommand("fit", "Fit every sensor in a run log (the default subcommand)");
-  fit->add_option("logs", a->logs, "Run log(s) in the gimbal-log/1 CSV format")->required()->check(CLI::ExistingFile);
+  fit->add_option("logs", a->logs,
+                  "Run log(s) in the gimbal-log/1 CSV format; several runs of one IMU are fitted together "
+                  "(shared parameters and tilt, one time offset per log)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  fit->add_option("--model", a->model,
+                  "Sensor model: affine (M, b), seed1 diag(s)(DCM y + o), seed2 diag(s) DCM y + o, or best "
+                  "(all three, lowest BIC per sensor, comparison table)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"affine", "seed1", "seed2", "best"}));
+  fit->add_option("--loss", a->loss, "Robust loss against glitches: none, huber or cauchy")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"none", "huber", "cauchy"}));
+  fit->add_option("--loss-scale", a->loss_scale,
+                  "Loss threshold in robust standard deviations (0: Huber 1.345, Cauchy 2.385)")
+      ->check(CLI::NonNegativeNumber);
+  fit->add_option("--tau-bound-ms", a->tau_bound_ms, "Search range of the IMU time offset tau, +-ms")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1000.0));
+  fit->add_option("--time-offset-ms", a->time_offset_ms, "Start value of tau (the fixed value with --no-time-offset), ms")
+      ->check(CLI::Range(-1000.0, 1000.0));
+  fit->add_flag("--no-time-offset", a->no_time_offset, "Do not estimate tau");
+  fit->add_option("--trim", a->trim, "Ignore the first and last seconds of each run: START_S,END_S")
+      ->expected(2)
+      ->delimiter(',')
+      ->check(CLI::NonNegativeNumber);
+  fit->add_option("--settle-ms", a->settle_ms, "Ignore this long after each change of a commanded reference")
+      ->check(CLI::NonNegativeNumber);
+  fit->add_flag("--no-stddev", a->no_stddev, "Skip the standard deviations (slightly faster)");
   fit->add_option("-o,--output", a->output, "Write the calibration JSON here ('-' for stdout)");
   fit->add_option("--sensors", a->sensors, "Sensors to fit (default: every gyro and accelerometer in the log)")
       ->delimiter(',')
@@ -127,6 +171,8 @@ Command add_fit_command(CLI::App& parent) {
       "Examples:\n"
       "  imucal-fit run.csv -o cal.json\n"
       "  imucal-fit run.csv --sensors gyr1,acc1 --gravity 9.8086 -o cal.json\n"
+      "  imucal-fit slow.csv fast.csv --model best --loss huber -o cal.json\n"
+      "  imucal-fit run.csv --trim 2,1 --settle-ms 200 --tau-bound-ms 50\n"
       "  imucal-fit run.csv --truth truth.json      # simulator runs: errors against the truth\n\n" +
       cli::exit_codes_help(true, false));
 

@@ -18,6 +18,8 @@ int main(int argc, char** argv) {
 
   std::vector<imucal_fit::Command> commands = {
       imucal_fit::add_fit_command(app),
+      imucal_fit::add_validate_command(app),
+      imucal_fit::add_apply_command(app),
   };
   if (argc > 1 && argv[1][0] != '-') {
     bool known = false;

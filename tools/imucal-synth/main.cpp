@@ -17,7 +17,7 @@ int main(int argc, char** argv) {
   std::string out, truth_out, matlab;
   double duration_s = 90, encoder_error_deg = 0.15, time_offset_ms = 0, rate_hz = 250;
   std::vector<double> tilt_mrad = {1.5, -0.8};
-  std::uint64_t seed = 1;
+  std::uint64_t seed = 1, truth_seed = 0;
   bool no_mag = false;
   app.add_option("-o,--output", out, "Run log to write (gimbal-log/1 CSV)")->required();
   app.add_option("--truth-out", truth_out, "Write the true parameters here (calibration JSON)");
@@ -32,11 +32,15 @@ int main(int argc, char** argv) {
   app.add_option("--time-offset-ms", time_offset_ms, "IMU time offset tau, ms")->capture_default_str()->check(CLI::Range(-100.0, 100.0));
   app.add_option("--tilt-mrad", tilt_mrad, "Base tilt about x and y, mrad")->expected(2)->delimiter(',')->capture_default_str();
   app.add_option("--seed", seed, "Random seed (truth and noise)")->capture_default_str();
+  app.add_option("--truth-seed", truth_seed,
+                 "Seed of the sensor truth only (default: --seed); another --seed with the same truth seed "
+                 "is a second run of the same IMU");
   app.add_flag("--no-mag", no_mag, "Leave the magnetometer out");
   app.footer(
       "Examples:\n"
       "  imucal-synth -o run.csv --truth-out truth.json\n"
-      "  imucal-synth -o run.csv --duration-s 600 --seed 7 --encoder-error-deg 2\n\n" +
+      "  imucal-synth -o run.csv --duration-s 600 --seed 7 --encoder-error-deg 2\n"
+      "  imucal-synth -o run2.csv --seed 8 --truth-seed 7   # the same IMU, another run\n\n" +
       cli::exit_codes_help(false, false));
   if (const int rc = cli::parse(app, argc, argv); rc >= 0) return rc;
 
@@ -44,7 +48,7 @@ int main(int argc, char** argv) {
   o.seed = seed;
   o.rate_hz = rate_hz;
   o.schedule = imucal::multi_rate_schedule(duration_s);
-  o.sensors = imucal::default_imu_truth(seed);
+  o.sensors = imucal::default_imu_truth(truth_seed ? truth_seed : seed);
   if (no_mag) o.sensors.erase("comp");
   o.encoder_x = imucal::realistic_encoder(encoder_error_deg, 0.3);
   o.encoder_y = imucal::realistic_encoder(encoder_error_deg, 1.7);
