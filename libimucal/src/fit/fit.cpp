@@ -138,13 +138,78 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
   Eigen::VectorXd score;
   if (final) score = Eigen::VectorXd::Zero(P);
 
-  int idx[12];
-  double v[12];
+  // Normal equations per sensor block in their structure: the three rows of a sample
+  // share z = [y, 1]; s_i holds the shared columns (accelerometer: lever arm, tilt, τ;
+  // gyro: τ). Sums per block and log, scattered into N at the end of each log.
+  struct GyroAcc {
+    Eigen::Matrix4d A[3];
+    Eigen::Vector4d B[3], rz[3];
+    double C = 0, rs = 0;
+  };
+  struct AccelAcc {
+    Eigen::Matrix4d A[3];
+    Eigen::Matrix<double, 4, 6> B[3];
+    Eigen::Vector4d rz[3];
+    Eigen::Matrix<double, 6, 6> C;
+    Eigen::Matrix<double, 6, 1> rs;
+  };
+  std::vector<GyroAcc> gacc(nb);
+  std::vector<AccelAcc> aacc(nb);
+  const auto reset = [&] {
+    for (std::size_t b = 0; b < nb; ++b) {
+      for (int i = 0; i < 3; ++i) {
+        gacc[b].A[i].setZero(), gacc[b].B[i].setZero(), gacc[b].rz[i].setZero();
+        aacc[b].A[i].setZero(), aacc[b].B[i].setZero(), aacc[b].rz[i].setZero();
+      }
+      gacc[b].C = gacc[b].rs = 0;
+      aacc[b].C.setZero();
+      aacc[b].rs.setZero();
+    }
+  };
+  Eigen::MatrixXd& N = out.ne.matrix_mut();
+  Eigen::VectorXd& R = out.ne.rhs_mut();
+  const auto scatter = [&](int xt) {
+    for (std::size_t b = 0; b < nb; ++b) {
+      const Block& blk = layout_.blocks[b];
+      int sidx[6];
+      int ns;
+      if (blk.accel) {
+        sidx[0] = blk.x0 + 12, sidx[1] = blk.x0 + 13, sidx[2] = blk.x0 + 14;
+        sidx[3] = layout_.tilt, sidx[4] = layout_.tilt >= 0 ? layout_.tilt + 1 : -1, sidx[5] = xt;
+        ns = 6;
+      } else {
+        sidx[0] = xt;
+        ns = 1;
+      }
+      for (int i = 0; i < 3; ++i) {
+        const int m[4] = {blk.x0 + 3 * i, blk.x0 + 3 * i + 1, blk.x0 + 3 * i + 2, blk.x0 + 9 + i};
+        const Eigen::Matrix4d& A = blk.accel ? aacc[b].A[i] : gacc[b].A[i];
+        const Eigen::Vector4d& rz = blk.accel ? aacc[b].rz[i] : gacc[b].rz[i];
+        for (int r = 0; r < 4; ++r) {
+          R[m[r]] += rz[r];
+          for (int q = 0; q < 4; ++q) N(m[r], m[q]) += A(r, q);
+          for (int q = 0; q < ns; ++q) {
+            if (sidx[q] < 0) continue;
+            const double v = blk.accel ? aacc[b].B[i](r, q) : gacc[b].B[i][r];
+            N(m[r], sidx[q]) += v;
+            N(sidx[q], m[r]) += v;
+          }
+        }
+      }
+      for (int r = 0; r < ns; ++r) {
+        if (sidx[r] < 0) continue;
+        R[sidx[r]] += blk.accel ? aacc[b].rs[r] : gacc[b].rs;
+        for (int q = 0; q < ns; ++q)
+          if (sidx[q] >= 0) N(sidx[r], sidx[q]) += blk.accel ? aacc[b].C(r, q) : gacc[b].C;
+      }
+    }
+  };
   for (std::size_t L = 0; L < logs_.size(); ++L) {
     const LogSamples& ls = logs_[L];
     const Motion& m = ls.motion;
     const double tau = st.tau[L];
     const int xt = layout_.tau[L];
+    reset();
     long block_id = std::numeric_limits<long>::min();
     for (std::size_t j = 0; j < ls.k.size(); ++j) {
       const std::size_t k = ls.k[j];
@@ -162,7 +227,7 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
       const ShiftedState ss = state_at(m, k, m.t_s[k] + tau);
       ReferenceAt ref;
       evaluate_reference(ss, up, upJ, g, any_accel, ref);
-      for (std::size_t b = 0; b < layout_.blocks.size(); ++b) {
+      for (std::size_t b = 0; b < nb; ++b) {
         const Block& blk = layout_.blocks[b];
         const Eigen::Vector3d& y = ls.y[blk.sensor][j];
         if (!std::isfinite(y[0])) continue;
@@ -175,27 +240,46 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
           dref = ref.d_omega;
         }
         const Eigen::Vector3d e = blk.map.M * y + blk.map.b - refv;
+        const Eigen::Vector4d z(y[0], y[1], y[2], 1.0);
         for (int i = 0; i < 3; ++i) {
           const double u = e[i] / blk.sigma[i];
           const double w = weighted ? loss_weight(options_.loss, u, c) : 1.0;
           out.cost[b] += weighted ? blk.sigma[i] * blk.sigma[i] * loss_value(options_.loss, u, c) : e[i] * e[i];
           if (w < 0.5) ++out.downweighted;
-          int n = 0;
-          for (int col = 0; col < 3; ++col) idx[n] = blk.x0 + 3 * i + col, v[n++] = y[col];
-          idx[n] = blk.x0 + 9 + i, v[n++] = 1.0;
-          double rhs;
+          const Eigen::Vector4d wz = w * z;
           if (blk.accel) {
-            for (int col = 0; col < 3; ++col) idx[n] = blk.x0 + 12 + col, v[n++] = -ref.K(i, col);
-            if (layout_.tilt >= 0)
-              for (int col = 0; col < 2; ++col) idx[n] = layout_.tilt + col, v[n++] = -ref.g_up_tilt(i, col);
-            rhs = ref.g_up[i];
+            Eigen::Matrix<double, 6, 1> sv;
+            sv << -ref.K(i, 0), -ref.K(i, 1), -ref.K(i, 2), -ref.g_up_tilt(i, 0), -ref.g_up_tilt(i, 1), -dref[i];
+            const double rhs = ref.g_up[i];
+            AccelAcc& acc = aacc[b];
+            acc.A[i].noalias() += wz * z.transpose();
+            acc.B[i].noalias() += wz * sv.transpose();
+            acc.C.noalias() += (w * sv) * sv.transpose();
+            acc.rz[i] += wz * rhs;
+            acc.rs += (w * rhs) * sv;
+            if (final) {
+              const double we = w * e[i];
+              score[blk.x0 + 3 * i] += we * z[0], score[blk.x0 + 3 * i + 1] += we * z[1];
+              score[blk.x0 + 3 * i + 2] += we * z[2], score[blk.x0 + 9 + i] += we;
+              for (int col = 0; col < 3; ++col) score[blk.x0 + 12 + col] += we * sv[col];
+              if (layout_.tilt >= 0) score[layout_.tilt] += we * sv[3], score[layout_.tilt + 1] += we * sv[4];
+              if (xt >= 0) score[xt] += we * sv[5];
+            }
           } else {
-            rhs = ref.omega[i];
+            const double sv = -dref[i], rhs = ref.omega[i];
+            GyroAcc& acc = gacc[b];
+            acc.A[i].noalias() += wz * z.transpose();
+            acc.B[i] += wz * sv;
+            acc.C += w * sv * sv;
+            acc.rz[i] += wz * rhs;
+            acc.rs += w * rhs * sv;
+            if (final) {
+              const double we = w * e[i];
+              score[blk.x0 + 3 * i] += we * z[0], score[blk.x0 + 3 * i + 1] += we * z[1];
+              score[blk.x0 + 3 * i + 2] += we * z[2], score[blk.x0 + 9 + i] += we;
+              if (xt >= 0) score[xt] += we * sv;
+            }
           }
-          if (xt >= 0) idx[n] = xt, v[n++] = -dref[i];
-          out.ne.add_row(idx, v, n, rhs, w);
-          if (final)
-            for (int a = 0; a < n; ++a) score[idx[a]] += w * v[a] * e[i];
         }
         out.sum_abs[b] += e.cwiseAbs();
         out.sum_sq[b] += e.cwiseAbs2();
@@ -208,6 +292,7 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
         }
       }
     }
+    scatter(xt);
     if (final && block_id != std::numeric_limits<long>::min()) {
       out.scores.push_back(score);
       out.score_log.push_back(static_cast<int>(L));

@@ -27,6 +27,9 @@ class NormalEquations {
   std::size_t rows() const { return rows_; }
   const Eigen::MatrixXd& matrix() const { return N_; }
   const Eigen::VectorXd& rhs() const { return r_; }
+  // Bulk accumulation by callers that know the structure (fit engine); keep it symmetric.
+  Eigen::MatrixXd& matrix_mut() { return N_; }
+  Eigen::VectorXd& rhs_mut() { return r_; }
   void clear() {
     N_.setZero();
     r_.setZero();
