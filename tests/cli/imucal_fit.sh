@@ -19,7 +19,7 @@ check "synth writes a run" 0 $?
 "$bin/imucal-fit" "$tmp/run.csv" -o "$tmp/cal.json" --truth "$tmp/truth.json" >"$tmp/out.txt" 2>"$tmp/err.txt"
 check "fit succeeds" 0 $?
 expect_text "table has every fitted sensor" "$tmp/out.txt" "^gyr2 "
-expect_text "table header names units" "$tmp/out.txt" "position\[mm\]"
+expect_text "table header names units" "$tmp/out.txt" "lever\[mm\].*mean_abs"
 expect_text "truth comparison printed" "$tmp/out.txt" "errors against truth"
 expect_text "magnetometer skip is explained" "$tmp/err.txt" "comp: magnetometer"
 grep -q '"format": "imucal-calibration/1"' "$tmp/cal.json"

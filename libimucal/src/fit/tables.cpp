@@ -32,7 +32,7 @@ std::string fit_table(const FitSummary& sum) {
     s += fmt::format("time offset (log {}) {:+.3f}±{:.3f} ms\n", i + 1, sum.time_offsets_s[i] * 1e3,
                      i < sum.time_offset_stddev_s.size() ? sum.time_offset_stddev_s[i] * 1e3 : 0.0);
   s += fmt::format("{:<6} {:<6} {:<4} {:>12} {:>9} {:>9} {:>8} {:>9} {:>8} {:>12} {:>9} {:<6} {:>8} {:>6} {:>11}\n",
-                   "sensor", "model", "axis", "scale[/cnt]", "±[ppm]", "nonort[°]", "±", "mount[°]", "±", "offset", "±",
+                   "sensor", "model", "axis", "scale[/cnt]", "±[ppm]", "nonort[deg]", "±", "mount[deg]", "±", "offset", "±",
                    "unit", "lever[mm]", "±", "mean_abs");
   static constexpr char kAx[] = {'x', 'y', 'z'};
   static constexpr const char* kPair[] = {"xy", "xz", "yz"};
