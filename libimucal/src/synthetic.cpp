@@ -92,6 +92,8 @@ std::string SyntheticOptions::validate() const {
   if (!(max_accel_deg_s2 > 0)) return "max_accel_deg_s2 must be > 0";
   if (!(gravity_m_s2 > 0)) return "gravity_m_s2 must be > 0";
   if (!(imu_repeat_prob >= 0 && imu_repeat_prob < 1)) return "imu_repeat_prob must be in [0, 1)";
+  if (!(glitch_prob >= 0 && glitch_prob < 1)) return "glitch_prob must be in [0, 1)";
+  if (!(glitch_counts >= 0) || !std::isfinite(glitch_counts)) return "glitch_counts must be >= 0";
   for (const auto& [name, s] : sensors) {
     const SensorInfo* info = find_sensor(name);
     if (!info) return "unknown sensor '" + name + "'";
@@ -127,13 +129,20 @@ class AxisTruth {
   void advance(double t, double& angle, double& rate, double& accel) {
     constexpr double kStep = 2.5e-4;
     while (t_ < t) {
-      const double h = std::min(kStep, t - t_);
-      const double c = command(t_);
+      // Steps end on every query time, segment boundary and ramp end, so the truth
+      // does not depend on the query grid (an IMU sampled at t + τ sees the same motion).
+      double t_next = std::min(t_ + kStep, t);
+      const auto next = std::upper_bound(seg_end_.begin(), seg_end_.end(), t_);
+      if (next != seg_end_.end() && *next < t_next && *next - t_ > 1e-12) t_next = *next;
+      const double c = command(0.5 * (t_ + t_next));  // the step's command, robust to rounding at a boundary
+      const double gap = std::abs(c - base_);
+      if (gap > 1e-15 && gap < a_max_ * (t_next - t_) && gap / a_max_ > 1e-12) t_next = t_ + gap / a_max_;
+      const double h = t_next - t_;
       const double dr = std::clamp(c - base_, -a_max_ * h, a_max_ * h);
       ramp_ = dr / h;
       const double r0 = rate_at(t_, base_);
       base_ += dr;
-      t_ += h;
+      t_ = t_next;
       angle_ += 0.5 * h * (r0 + rate_at(t_, base_));
     }
     angle = angle_;
@@ -265,6 +274,10 @@ SyntheticRun generate_synthetic_run(const SyntheticOptions& o) {
     const TrueMotion& motion = at_tau.at(s.time_offset_s);
     RunLog::Column cx(n), cy(n), cz(n);
     Eigen::Vector3d raw = Eigen::Vector3d::Zero();
+    // Own stream so that glitches do not change the noise of a run without them.
+    std::mt19937_64 glitch_rng(o.seed * 104729 + info.name.size() * 131 + static_cast<std::uint64_t>(info.name.back()));
+    std::bernoulli_distribution glitch(o.glitch_prob);
+    std::uniform_real_distribution<double> glitch_value(-o.glitch_counts, o.glitch_counts);
     for (std::size_t k = 0; k < n; ++k) {
       if (!repeat[k]) {
         const auto& st = motion.state[k];
@@ -275,6 +288,10 @@ SyntheticRun generate_synthetic_run(const SyntheticOptions& o) {
           case SensorKind::mag: value = C_inner_base(st.outer_rad, st.inner_rad) * o.field_base_uT; break;
         }
         raw = simulate_raw(s, value, rng);
+        if (o.glitch_prob > 0 && glitch(glitch_rng))
+          for (int i = 0; i < 3; ++i)
+            raw[i] = std::clamp(std::nearbyint(raw[i] + glitch_value(glitch_rng)), static_cast<double>(s.raw_min),
+                                static_cast<double>(s.raw_max));
       }
       cx[k] = raw.x();
       cy[k] = raw.y();

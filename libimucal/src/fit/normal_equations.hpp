@@ -26,6 +26,15 @@ class NormalEquations {
   int unknowns() const { return static_cast<int>(r_.size()); }
   std::size_t rows() const { return rows_; }
   const Eigen::MatrixXd& matrix() const { return N_; }
+  const Eigen::VectorXd& rhs() const { return r_; }
+  // Bulk accumulation by callers that know the structure (fit engine); keep it symmetric.
+  Eigen::MatrixXd& matrix_mut() { return N_; }
+  Eigen::VectorXd& rhs_mut() { return r_; }
+  void clear() {
+    N_.setZero();
+    r_.setZero();
+    rows_ = 0;
+  }
 
   struct Solution {
     Eigen::VectorXd x;
