@@ -211,7 +211,10 @@ TEST(VirtualGimbal, OverloadedLinkDropsFramesAsTheLinkBudgetPredicts) {
   MemoryPipeOptions p;
   p.baud = 115200;
   Rig rig(o, p);
-  rig.run(10 * kS);
+  rig.run(5 * kS);
+  rig.host.send(*rig.pipe.host, Hello{});  // replies get through the overload
+  rig.run(5 * kS);
+  EXPECT_EQ(rig.host.all<GatewayInfo>().size(), 1u);
   const auto st = rig.gimbal->stats();
   const double produced = double(st.bytes_sent + st.bytes_dropped_tx_buffer);
   const double drop_share = double(st.bytes_dropped_tx_buffer) / produced;
@@ -223,7 +226,7 @@ TEST(VirtualGimbal, OverloadedLinkDropsFramesAsTheLinkBudgetPredicts) {
   const double in_flight = double(st.frames_sent - rig.host.dec.stats().good);
   EXPECT_LE(in_flight, 25.0);  // what is still in the TX buffer (512 B) and the FTDI packet
   // Every frame generated is either sent or dropped: 3 streams per tick + status at 1 Hz.
-  EXPECT_EQ(st.frames_sent + st.frames_dropped_tx_buffer, 3 * st.ticks + 10 - rig.host.all<GatewayInfo>().size());
+  EXPECT_EQ(st.frames_sent + st.frames_dropped_tx_buffer, 3 * st.ticks + 10 + 1);
   // The 8-bit seq sees at most every drop (runs of ≥ 256 on one stream hide: the ring
   // is first-fit, so servo X, queued first each tick, wins and Y and IMU starve).
   EXPECT_LE(rig.host.dec.stats().dropped, st.frames_dropped_tx_buffer);
@@ -531,7 +534,7 @@ TEST(VirtualGimbalPty, StreamsTenSecondsAt250HzWithZeroLostFrames) {
   EXPECT_EQ(gimbal.stats().bytes_lost_link_full, 0u);
 }
 
-TEST(VirtualGimbalPty, StartAndStopOnABackgroundThread) {
+TEST(VirtualGimbal, StartsAndStopsOnABackgroundThread) {
   FakeClock clock;
   VirtualGimbalOptions o;
   o.clock = &clock;

@@ -20,6 +20,7 @@ Overloaded(F...) -> Overloaded<F...>;
 
 constexpr std::uint64_t kStatusEveryTicks = 250;  // 1 Hz
 constexpr std::uint64_t kSlowEveryTicks = 50;     // 5 Hz full frames in reduced mode
+constexpr std::size_t kReplyReserveBytes = 32;    // an Ack (11 B) or GatewayInfo (21 B)
 
 std::array<std::uint8_t, 3> firmware_version() {
   std::array<std::uint8_t, 3> v{};
@@ -324,7 +325,11 @@ std::int64_t Gateway::uart_next_start_ns() const {
 bool Gateway::queue(const Message& m, std::int64_t t_ns) {
   FrameBuffer buf;
   const std::size_t n = encoder_.encode(m, buf);  // seq assigned before the buffer check
-  if (tx_.size() + n > o_.tx_buffer_bytes) {
+  // Telemetry leaves room for one reply, so Ack and GatewayInfo get through even
+  // when telemetry overloads the link (the PC can still connect and fix the baud).
+  const bool reply = std::holds_alternative<Ack>(m) || std::holds_alternative<GatewayInfo>(m);
+  const std::size_t room = reply ? o_.tx_buffer_bytes : o_.tx_buffer_bytes - kReplyReserveBytes;
+  if (tx_.size() + n > room) {
     ++stats_.frames_dropped_tx_buffer;
     stats_.bytes_dropped_tx_buffer += n;
     return false;

@@ -302,7 +302,8 @@ std::optional<std::string> VirtualGimbalOptions::validate() const {
   if (!(abs_pressure_pa > 0 && abs_pressure_pa < 2e7)) return "abs_pressure_pa must be in (0, 2e7)";
   if (!finite_nonneg(abs_pressure_noise_pa) || !finite_nonneg(diff_pressure_noise_pa)) return "pressure noise must be >= 0";
   if (baud_bps < 1200 || baud_bps > 4'000'000) return "baud_bps must be in [1200, 4000000]";
-  if (tx_buffer_bytes < kMaxFrameBytes) return fmt::format("tx_buffer_bytes must hold one frame ({} bytes)", kMaxFrameBytes);
+  if (tx_buffer_bytes < kMaxFrameBytes + 32)
+    return fmt::format("tx_buffer_bytes must hold one frame and a reply ({} bytes)", kMaxFrameBytes + 32);
   return std::nullopt;
 }
 
