@@ -58,6 +58,7 @@ imucal::Result<void> VirtualGimbal::Impl::serve(ByteStream& link, std::int64_t d
 
   std::vector<std::uint8_t> out;
   std::array<std::uint8_t, 512> in{};
+  bool link_stalled = false;
   while (!stop_requested.load()) {
     std::int64_t now = sim_now();
     std::int64_t wake;
@@ -77,7 +78,10 @@ imucal::Result<void> VirtualGimbal::Impl::serve(ByteStream& link, std::int64_t d
     }
     if (!out.empty()) {
       const std::uint64_t before = link.stats().tx_bytes;
-      auto w = link.write(out, link_clk.now_ns() + kWriteGraceNs);
+      // Once the link refused bytes, later writes do not wait: nobody is reading, and
+      // waiting would make every tick late.
+      auto w = link.write(out, link_clk.now_ns() + (link_stalled ? 0 : kWriteGraceNs));
+      link_stalled = !w;
       if (!w) {
         if (w.error().code != Errc::timeout) return std::unexpected(w.error());
         const std::uint64_t went = link.stats().tx_bytes - before;
