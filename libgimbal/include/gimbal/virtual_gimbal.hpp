@@ -143,7 +143,7 @@ struct VirtualGimbalStats {
   std::uint64_t frames_dropped_tx_buffer = 0;  // generated (seq assigned) but did not fit
   std::uint64_t bytes_sent = 0;                // bytes the UART put on the link
   std::uint64_t bytes_dropped_tx_buffer = 0;   // bytes of the dropped frames
-  std::uint64_t bytes_lost_link_full = 0;      // link write timed out (nobody reading the PTY)
+  std::uint64_t bytes_lost_link_full = 0;      // the link took no bytes for a 16 KiB backlog (nobody reading the PTY)
   std::uint64_t bytes_received = 0;
   std::uint64_t commands_received = 0;         // intact downlink frames
   std::uint64_t corrupt_frames_received = 0;   // downlink frames failing version/length/CRC

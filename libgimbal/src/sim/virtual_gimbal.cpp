@@ -15,7 +15,7 @@ namespace gimbal {
 namespace {
 
 constexpr std::int64_t kTxServiceNs = 1'000'000;  // while bytes wait, hand them to the link every 1 ms
-constexpr std::int64_t kWriteGraceNs = 2'000'000;  // a link that takes no bytes for this long loses them
+constexpr std::size_t kLinkBacklogBytes = 16384;     // ≈ 0.16 s at 1 Mbaud
 
 std::string json_vec(const Eigen::Vector3d& v) { return fmt::format("[{:.17g}, {:.17g}, {:.17g}]", v.x(), v.y(), v.z()); }
 
@@ -58,7 +58,7 @@ imucal::Result<void> VirtualGimbal::Impl::serve(ByteStream& link, std::int64_t d
 
   std::vector<std::uint8_t> out;
   std::array<std::uint8_t, 512> in{};
-  bool link_stalled = false;
+  std::vector<std::uint8_t> backlog;
   while (!stop_requested.load()) {
     std::int64_t now = sim_now();
     std::int64_t wake;
@@ -76,18 +76,23 @@ imucal::Result<void> VirtualGimbal::Impl::serve(ByteStream& link, std::int64_t d
       wake = gateway.tick_ns();
       if (gateway.tx_pending()) wake = std::min(wake, now + kTxServiceNs);
     }
-    if (!out.empty()) {
+    if (!out.empty() || !backlog.empty()) {
+      // Bytes the link does not take now wait in a bounded backlog (the USB-serial
+      // driver's buffer); only beyond it are they lost — a reader that pauses loses
+      // nothing, a PTY nobody reads costs no waiting.
+      backlog.insert(backlog.end(), out.begin(), out.end());
       const std::uint64_t before = link.stats().tx_bytes;
-      // Once the link refused bytes, later writes do not wait: nobody is reading, and
-      // waiting would make every tick late.
-      auto w = link.write(out, link_clk.now_ns() + (link_stalled ? 0 : kWriteGraceNs));
-      link_stalled = !w;
-      if (!w) {
-        if (w.error().code != Errc::timeout) return std::unexpected(w.error());
-        const std::uint64_t went = link.stats().tx_bytes - before;
+      auto w = link.write(backlog, link_clk.now_ns());
+      if (!w && w.error().code != Errc::timeout) return std::unexpected(w.error());
+      const std::size_t went = w ? backlog.size() : std::min<std::size_t>(link.stats().tx_bytes - before, backlog.size());
+      backlog.erase(backlog.begin(), backlog.begin() + static_cast<std::ptrdiff_t>(went));
+      if (backlog.size() > kLinkBacklogBytes) {
+        const std::size_t lost = backlog.size() - kLinkBacklogBytes;
+        backlog.erase(backlog.begin(), backlog.begin() + static_cast<std::ptrdiff_t>(lost));
         std::lock_guard lock(mutex);
-        gateway.count_link_loss(out.size() - std::min<std::uint64_t>(went, out.size()));
+        gateway.count_link_loss(lost);
       }
+      if (!backlog.empty()) wake = std::min(wake, now + kTxServiceNs);
     }
     if (now >= end_sim && wake >= end_sim) break;
     wake = std::min(wake, end_sim);
