@@ -396,7 +396,8 @@ TEST(VirtualGimbal, ImuSamplesTheMotionTauAfterItsStamp) {
   rig.run(400 * kMs);
   const auto x = rig.host.servo(ServoId::x);
   const auto imu = rig.host.all<ImuData>();
-  const auto& M = rig.gimbal->truth().sensors.at("gyr2").map;
+  const imucal::Calibration truth = rig.gimbal->truth();
+  const auto& M = truth.sensors.at("gyr2").map;
   ASSERT_EQ(rig.gimbal->truth().sensors.at("gyr2").time_offset_s, 0.008);
   // During the acceleration ramp (≈ 2000 °/s², 16 °/s per 8 ms) the gyro matches the
   // servo's rate two ticks later, not at its own stamp.
