@@ -17,7 +17,7 @@ target_include_directories(gimbal PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_include_directories(gimbal PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(gimbal PUBLIC GimbalCal::imucal PRIVATE fmt::fmt Threads::Threads)
+target_link_libraries(gimbal PUBLIC GimbalCal::imucal PRIVATE fmt::fmt Threads::Threads nlohmann_json::nlohmann_json)
 target_compile_definitions(gimbal PRIVATE GIMBALCAL_VERSION_STRING="${PROJECT_VERSION}")
 
 if(GIMBALCAL_WITH_SOCKETCAN)

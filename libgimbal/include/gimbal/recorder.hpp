@@ -1,0 +1,88 @@
+#pragma once
+// Recording: telemetry samples → run-log rows (docs/spec/log-format.md) through
+// imucal::RunLogWriter, the one writer of the format, and the Matlab/Octave export
+// at the end. Angles in degrees and rates in deg/s at this edge; IMU values in raw
+// counts. `t` is the gateway's sample time (servo X) from the first row, not the
+// PC's receive time: USB-serial latency (FTDI: 1–16 ms lumps) would smear it.
+
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <gimbal/export.hpp>
+#include <gimbal/servo_command.hpp>
+#include <gimbal/session.hpp>
+#include <gimbal/telemetry.hpp>
+#include <imucal/run_log.hpp>
+
+namespace gimbal {
+
+struct RecorderOptions {
+  std::filesystem::path csv_path;                   // required
+  std::optional<std::filesystem::path> matlab_path;  // written by close()
+  // Metadata (log-format.md keys): rate_hz, created are filled when empty.
+  std::string device, profile, imu, note;
+  double rate_hz = 250.0;
+  std::string created;  // ISO 8601; empty: now (UTC)
+  ZeroOffsets zero;     // subtracted from the recorded angles (and noted in the header)
+  double flush_interval_s = 1.0;  // device time between flushes to the OS
+
+  GIMBAL_EXPORT std::optional<std::string> validate() const;
+};
+
+struct RecorderSummary {
+  std::uint64_t rows = 0;
+  double duration_s = 0.0;          // t of the last row
+  std::uint64_t imu_fresh_rows = 0;  // rows with a new IMU sample
+  std::uint64_t rows_without_y = 0;
+  std::filesystem::path csv_path;
+  std::optional<std::filesystem::path> matlab_path;
+  std::string brief() const;        // "recorded N rows (S s) to FILE"
+};
+
+// The row layout: standard_columns() order.
+GIMBAL_EXPORT std::vector<std::string> recorder_columns();
+// One sample → values in recorder_columns() order; t relative to t0_device_s.
+GIMBAL_EXPORT std::vector<double> to_row(const TelemetrySample& s, double t0_device_s, const ZeroOffsets& zero);
+// "2024-05-01T12:34:56Z" for a system-clock time.
+GIMBAL_EXPORT std::string iso8601_utc(std::chrono::system_clock::time_point t);
+// "logs/2024-05-01_12-34-56.csv"-style name in local time, as the seed named its files.
+GIMBAL_EXPORT std::filesystem::path dated_log_path(const std::filesystem::path& dir, std::string_view extension,
+                                                  std::chrono::system_clock::time_point t);
+
+// Not thread-safe, except that start()/stop() run add() on a thread of its own.
+class GIMBAL_EXPORT Recorder {
+ public:
+  // Creates the file and writes the header (Errc::io_error naming the path).
+  // Throws std::invalid_argument when options fail validate().
+  static Result<std::unique_ptr<Recorder>> open(const RecorderOptions& options);
+  ~Recorder();  // stop(), close(); never throws
+  Recorder(const Recorder&) = delete;
+  Recorder& operator=(const Recorder&) = delete;
+
+  Result<void> add(const TelemetrySample& s);
+  Result<void> add(const std::vector<TelemetrySample>& samples);
+  // A `# key: value` line between rows (e.g. "stop: link lost").
+  Result<void> mark(std::string_view key, std::string_view value);
+
+  // Drains session.take_samples() every 20 ms on a thread until stop().
+  void start(Session& session);
+  // Joins the thread after a last drain; returns the thread's first error, if any.
+  Result<void> stop();
+
+  // Flushes, closes, writes the Matlab file when asked. Idempotent.
+  Result<RecorderSummary> close();
+  RecorderSummary summary() const;
+
+ private:
+  struct Impl;
+  explicit Recorder(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace gimbal

@@ -1,0 +1,106 @@
+#pragma once
+// A connection to a gateway over a ByteStream: the handshake (Hello → GatewayInfo,
+// LinkConfig → Ack), request/response with deadlines and retries, the uplink
+// decoded and converted to SI (<gimbal/telemetry.hpp>), link health, and link-lost
+// detection (no telemetry for link_lost_ms, or Errc::link_lost from the stream).
+//
+// Two ways to receive:
+//  - pump(deadline): the caller's thread reads and decodes until the deadline. With
+//    a FakeClock and a MemoryPipe every test is exact.
+//  - start_receiver(): a thread pumps; the caller reads results (samples, health)
+//    from any thread. Requests then wait on the receiver.
+// Writes (send, request) come from one thread at a time.
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <gimbal/byte_stream.hpp>
+#include <gimbal/clock.hpp>
+#include <gimbal/export.hpp>
+#include <gimbal/frame_codec.hpp>
+#include <gimbal/protocol.hpp>
+#include <gimbal/telemetry.hpp>
+
+namespace gimbal {
+
+struct SessionOptions {
+  // Telemetry asked for in connect() by a LinkConfig at the gateway's current baud;
+  // nullopt keeps what the gateway reports. Full needs ≥ 500 kbaud on a real UART.
+  std::optional<TelemetryMode> telemetry = TelemetryMode::full;
+  std::int64_t request_timeout_ms = 100;  // per attempt
+  int retries = 2;                        // further attempts after the first
+  std::int64_t link_lost_ms = 100;        // no telemetry for this long: link lost
+  std::size_t max_queued_samples = 1 << 16;  // older samples are dropped (counted) past this
+  TelemetryAssemblerOptions assembler;
+
+  GIMBAL_EXPORT std::optional<std::string> validate() const;
+};
+
+struct LinkHealth {
+  bool up = false;                   // telemetry within link_lost_ms and the stream alive
+  std::string down_reason;           // why not, when !up
+  double frames_per_s = 0.0;         // good frames over the last second
+  double samples_per_s = 0.0;        // assembled servo ticks over the last second
+  double imu_samples_per_s = 0.0;    // distinct IMU samples over the last second
+  double since_telemetry_s = 0.0;    // host time since the last telemetry frame
+  DecoderStats decoder;              // good, corrupt, dropped (seq gaps), …
+  AssemblerStats assembler;
+  std::uint64_t samples_discarded = 0;  // queue overflow (nobody took them)
+  std::uint64_t unknown_frames = 0;     // CRC-valid frames that did not decode
+  std::optional<GatewayStatus> gateway;  // the last 1 Hz status
+};
+
+class GIMBAL_EXPORT Session {
+ public:
+  // Takes the stream, sends Hello (retrying), waits for GatewayInfo, then asks for
+  // the telemetry mode. Errors: Errc::timeout (no answer after all retries; the
+  // message says how many), Errc::device_nack (the gateway refused LinkConfig),
+  // Errc::unsupported (another protocol version), the stream's own errors.
+  // Throws std::invalid_argument when options fail validate().
+  static Result<std::unique_ptr<Session>> connect(std::unique_ptr<ByteStream> stream,
+                                                  const SessionOptions& options = {});
+  ~Session();  // stops the receiver, closes the stream; never throws
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+
+  const GatewayInfo& gateway_info() const noexcept;
+  TelemetryMode telemetry_mode() const noexcept;
+  Clock& clock() const noexcept;
+  ByteStream& stream() noexcept;
+
+  // Fire and forget (references, every tick). Errc::link_lost / timeout from the stream.
+  Result<void> send(const Message& m, std::int64_t deadline_ns);
+  // Sends and waits for the Ack of this frame, retrying on timeout. Errc::device_nack
+  // (with the status) when the gateway refuses, Errc::timeout after all attempts.
+  Result<void> request(const Message& m);
+
+  // Reads and decodes until deadline_ns (returns early when `until_sample` and a
+  // sample was completed). Not to be mixed with start_receiver().
+  Result<void> pump(std::int64_t deadline_ns, bool until_sample = false);
+  void start_receiver();
+  void stop_receiver() noexcept;
+  bool receiver_running() const noexcept;
+
+  // Waits (pumping, or for the receiver) until now ≥ t_ns; link errors are recorded,
+  // not returned (see health()).
+  void wait_until(std::int64_t t_ns);
+
+  // Moves queued samples to `out` (appending); returns how many.
+  std::size_t take_samples(std::vector<TelemetrySample>& out);
+  std::optional<TelemetrySample> latest() const;
+  LinkHealth health() const;
+  // Errc::link_lost with the reason when the link is down.
+  Result<void> check_link() const;
+
+  void close() noexcept;
+
+ private:
+  struct Impl;
+  explicit Session(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace gimbal

@@ -1,0 +1,234 @@
+#include <atomic>
+#include <cmath>
+#include <ctime>
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+
+#include <fmt/format.h>
+#include <gimbal/recorder.hpp>
+
+namespace gimbal {
+
+std::optional<std::string> RecorderOptions::validate() const {
+  if (csv_path.empty()) return "csv_path is required";
+  if (!(rate_hz > 0) || !std::isfinite(rate_hz)) return "rate_hz must be > 0";
+  if (!(flush_interval_s > 0)) return "flush_interval_s must be > 0";
+  if (!std::isfinite(zero.x_rad) || !std::isfinite(zero.y_rad)) return "zero offsets must be finite";
+  for (const auto* s : {&device, &profile, &imu, &note, &created})
+    if (s->find_first_of("\r\n") != std::string::npos) return "metadata values must not hold line breaks";
+  return std::nullopt;
+}
+
+std::string RecorderSummary::brief() const {
+  return fmt::format("recorded {} rows ({:.1f} s) to {}{}", rows, duration_s, csv_path.string(),
+                     matlab_path ? " and " + matlab_path->string() : "");
+}
+
+std::vector<std::string> recorder_columns() {
+  std::vector<std::string> out;
+  for (auto c : imucal::standard_columns()) out.emplace_back(c);
+  return out;
+}
+
+namespace {
+double wrap_deg(double angle_rad) {
+  if (!std::isfinite(angle_rad)) return NAN;
+  double d = std::fmod(angle_rad * kRadToDeg, 360.0);
+  if (d < 0) d += 360.0;
+  if (d >= 360.0) d -= 360.0;
+  return d;
+}
+}  // namespace
+
+std::vector<double> to_row(const TelemetrySample& s, double t0_device_s, const ZeroOffsets& zero) {
+  std::vector<double> r;
+  r.reserve(38);
+  r.push_back(s.t_device_s - t0_device_s);
+  auto servo = [&](const ServoSampleSi& v, double zero_rad) {
+    if (!v.valid) {
+      r.insert(r.end(), 7, NAN);
+      return;
+    }
+    r.push_back(static_cast<double>(static_cast<int>(v.mode)));
+    r.push_back(v.rate_ref_rad_s * kRadToDeg);
+    r.push_back(wrap_deg(v.angle_ref_rad - zero_rad));
+    r.push_back(v.rate_meas_rad_s * kRadToDeg);
+    r.push_back(wrap_deg(v.angle_meas_rad - zero_rad));
+    r.push_back(v.current_a);
+    r.push_back(v.pwm_duty);
+  };
+  servo(s.x, zero.x_rad);
+  servo(s.y, zero.y_rad);
+  const ImuSampleSi& m = s.imu;
+  for (const Vec3Lsb* v : {&m.acc1_lsb, &m.acc2_lsb, &m.gyr1_lsb, &m.gyr2_lsb, &m.comp_lsb})
+    for (int i = 0; i < 3; ++i) r.push_back(m.valid ? static_cast<double>((*v)[static_cast<std::size_t>(i)]) : NAN);
+  r.push_back(m.valid ? static_cast<double>(m.data_index) : NAN);
+  r.push_back(m.temp_l3g4200d_c);
+  r.push_back(m.temp_mpu6050_c);
+  r.push_back(m.sent_data_set_num);
+  r.push_back(m.abs_p_temp_c);
+  r.push_back(m.diff_p_temp_c);
+  r.push_back(m.abs_p_pa);
+  r.push_back(m.diff_p_pa);
+  return r;
+}
+
+std::string iso8601_utc(std::chrono::system_clock::time_point t) {
+  const std::time_t tt = std::chrono::system_clock::to_time_t(t);
+  std::tm tm{};
+  gmtime_r(&tt, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+std::filesystem::path dated_log_path(const std::filesystem::path& dir, std::string_view extension,
+                                     std::chrono::system_clock::time_point t) {
+  const std::time_t tt = std::chrono::system_clock::to_time_t(t);
+  std::tm tm{};
+  localtime_r(&tt, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%d_%H-%M-%S", &tm);
+  return dir / (std::string(buf) + std::string(extension));
+}
+
+struct Recorder::Impl {
+  RecorderOptions o;
+  imucal::RunLogWriter writer;
+  std::mutex m;
+  std::optional<double> t0;
+  double last_flush_t = 0;
+  RecorderSummary sum;
+  bool closed = false;
+  std::thread th;
+  std::atomic<bool> stop{false};
+  std::optional<imucal::Error> thread_error;
+
+  Result<void> add(const TelemetrySample& s) {
+    if (!std::isfinite(s.t_device_s)) return {};
+    if (!t0) t0 = s.t_device_s;
+    const auto row = to_row(s, *t0, o.zero);
+    if (auto r = writer.write_row(row); !r) return r;
+    ++sum.rows;
+    sum.duration_s = row[0];
+    if (s.imu.valid && s.imu.fresh) ++sum.imu_fresh_rows;
+    if (!s.y.valid) ++sum.rows_without_y;
+    if (row[0] - last_flush_t >= o.flush_interval_s) {
+      last_flush_t = row[0];
+      return writer.flush();
+    }
+    return {};
+  }
+};
+
+Recorder::Recorder(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+Recorder::~Recorder() {
+  (void)stop();
+  (void)close();
+}
+
+Result<std::unique_ptr<Recorder>> Recorder::open(const RecorderOptions& options) {
+  if (auto e = options.validate()) throw std::invalid_argument("RecorderOptions: " + *e);
+  auto impl = std::make_unique<Impl>();
+  impl->o = options;
+  std::vector<std::pair<std::string, std::string>> meta;
+  meta.emplace_back("rate_hz", fmt::format("{:g}", options.rate_hz));
+  meta.emplace_back("created", options.created.empty() ? iso8601_utc(std::chrono::system_clock::now()) : options.created);
+  if (!options.device.empty()) meta.emplace_back("device", options.device);
+  if (!options.profile.empty()) meta.emplace_back("profile", options.profile);
+  if (!options.imu.empty()) meta.emplace_back("imu", options.imu);
+  std::string note = options.note;
+  if (!options.zero.is_zero()) {
+    if (!note.empty()) note += "; ";
+    note += fmt::format("angles relative to the zero at encoder x {:.4f} deg, y {:.4f} deg",
+                        options.zero.x_rad * kRadToDeg, options.zero.y_rad * kRadToDeg);
+  }
+  if (!note.empty()) meta.emplace_back("note", note);
+  if (options.csv_path.has_parent_path()) {
+    std::error_code ec;
+    std::filesystem::create_directories(options.csv_path.parent_path(), ec);
+  }
+  if (auto r = impl->writer.open(options.csv_path, meta, recorder_columns()); !r) return std::unexpected(r.error());
+  impl->sum.csv_path = options.csv_path;
+  return std::unique_ptr<Recorder>(new Recorder(std::move(impl)));
+}
+
+Result<void> Recorder::add(const TelemetrySample& s) {
+  std::lock_guard lock(impl_->m);
+  if (impl_->closed) throw std::logic_error("Recorder::add after close()");
+  return impl_->add(s);
+}
+
+Result<void> Recorder::add(const std::vector<TelemetrySample>& samples) {
+  std::lock_guard lock(impl_->m);
+  if (impl_->closed) throw std::logic_error("Recorder::add after close()");
+  for (const auto& s : samples)
+    if (auto r = impl_->add(s); !r) return r;
+  return {};
+}
+
+Result<void> Recorder::mark(std::string_view key, std::string_view value) {
+  std::lock_guard lock(impl_->m);
+  if (impl_->closed) throw std::logic_error("Recorder::mark after close()");
+  return impl_->writer.write_comment(key, value);
+}
+
+void Recorder::start(Session& session) {
+  if (impl_->th.joinable()) throw std::logic_error("Recorder::start: already started");
+  impl_->stop = false;
+  impl_->th = std::thread([this, &session] {
+    std::vector<TelemetrySample> batch;
+    bool last = false;
+    while (!last) {
+      last = impl_->stop.load();
+      batch.clear();
+      session.take_samples(batch);
+      if (!batch.empty()) {
+        auto r = add(batch);
+        if (!r) {
+          std::lock_guard lock(impl_->m);
+          if (!impl_->thread_error) impl_->thread_error = r.error();
+        }
+      }
+      if (!last) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  });
+}
+
+Result<void> Recorder::stop() {
+  if (!impl_->th.joinable()) return {};
+  impl_->stop = true;
+  impl_->th.join();
+  std::lock_guard lock(impl_->m);
+  if (impl_->thread_error) return std::unexpected(*impl_->thread_error);
+  return {};
+}
+
+Result<RecorderSummary> Recorder::close() {
+  std::lock_guard lock(impl_->m);
+  if (impl_->closed) return impl_->sum;
+  impl_->closed = true;
+  if (auto r = impl_->writer.close(); !r) return std::unexpected(r.error());
+  if (impl_->o.matlab_path) {
+    imucal::ReadLogOptions ro;
+    ro.unwrap_angles = false;
+    auto log = imucal::read_run_log(impl_->o.csv_path, ro);
+    if (!log) return std::unexpected(log.error());
+    if (impl_->o.matlab_path->has_parent_path()) {
+      std::error_code ec;
+      std::filesystem::create_directories(impl_->o.matlab_path->parent_path(), ec);
+    }
+    if (auto r = imucal::write_matlab(*impl_->o.matlab_path, *log); !r) return std::unexpected(r.error());
+    impl_->sum.matlab_path = impl_->o.matlab_path;
+  }
+  return impl_->sum;
+}
+
+RecorderSummary Recorder::summary() const {
+  std::lock_guard lock(impl_->m);
+  return impl_->sum;
+}
+
+}  // namespace gimbal

@@ -1,0 +1,365 @@
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+
+#include <fmt/format.h>
+#include <gimbal/session.hpp>
+
+namespace gimbal {
+
+namespace {
+constexpr std::int64_t kNsPerMs = 1'000'000;
+constexpr std::int64_t kRateWindowNs = 1'000'000'000;
+constexpr std::int64_t kSnapshotEveryNs = 100'000'000;
+constexpr std::size_t kRecentAcks = 16;
+}  // namespace
+
+std::optional<std::string> SessionOptions::validate() const {
+  if (request_timeout_ms <= 0) return "request_timeout_ms must be > 0";
+  if (retries < 0) return "retries must be >= 0";
+  if (link_lost_ms <= 0) return "link_lost_ms must be > 0";
+  if (max_queued_samples == 0) return "max_queued_samples must be > 0";
+  return std::nullopt;
+}
+
+struct Session::Impl {
+  struct Snapshot {
+    std::int64_t t_ns;
+    std::uint64_t good, samples, imu;
+  };
+
+  Impl(std::unique_ptr<ByteStream> s, const SessionOptions& opts)
+      : stream(std::move(s)), o(opts), clock(stream->clock()), assembler(opts.assembler) {}
+
+  std::unique_ptr<ByteStream> stream;
+  SessionOptions o;
+  Clock& clock;
+  TelemetryAssembler assembler;
+
+  std::mutex write_mutex;
+  FrameEncoder encoder;
+
+  mutable std::mutex m;
+  std::condition_variable cv;
+  FrameDecoder decoder;
+  std::deque<TelemetrySample> queue;
+  std::uint64_t discarded = 0, unknown = 0;
+  std::optional<GatewayInfo> info;
+  TelemetryMode mode = TelemetryMode::reduced;
+  std::deque<Ack> acks;
+  std::optional<GatewayStatus> gw_status;
+  std::int64_t last_telemetry_ns = 0;
+  bool lost = false;
+  std::string lost_reason;
+  std::deque<Snapshot> snapshots;
+  std::vector<TelemetrySample> scratch;
+
+  std::thread rx;
+  std::atomic<bool> stop{false};
+  std::atomic<bool> running{false};
+
+  // Called with `m` held.
+  void handle(const FrameView& f, std::int64_t now_ns) {
+    auto msg = decode_message(f);
+    if (!msg) {
+      ++unknown;
+      return;
+    }
+    std::visit(
+        [&](const auto& v) {
+          using T = std::decay_t<decltype(v)>;
+          if constexpr (std::is_same_v<T, GatewayInfo>) {
+            info = v;
+          } else if constexpr (std::is_same_v<T, Ack>) {
+            acks.push_back(v);
+            if (acks.size() > kRecentAcks) acks.pop_front();
+          } else if constexpr (std::is_same_v<T, GatewayStatus>) {
+            gw_status = v;
+          } else if constexpr (std::is_same_v<T, ServoTelemetry> || std::is_same_v<T, ImuData> ||
+                               std::is_same_v<T, ReducedSample>) {
+            assembler.feed(v);
+            last_telemetry_ns = now_ns;
+          }
+        },
+        *msg);
+  }
+
+  // Called with `m` held; returns samples completed.
+  std::size_t collect(std::int64_t now_ns) {
+    scratch.clear();
+    const std::size_t n = assembler.take(scratch);
+    for (auto& s : scratch) queue.push_back(std::move(s));
+    while (queue.size() > o.max_queued_samples) {
+      queue.pop_front();
+      ++discarded;
+    }
+    if (snapshots.empty() || now_ns - snapshots.back().t_ns >= kSnapshotEveryNs) {
+      snapshots.push_back({now_ns, decoder.stats().good, assembler.stats().samples, assembler.stats().imu_samples});
+      while (snapshots.size() > 2 && now_ns - snapshots[1].t_ns >= kRateWindowNs) snapshots.pop_front();
+    }
+    return n;
+  }
+
+  Result<void> pump(std::int64_t deadline_ns, bool until_sample) {
+    std::array<std::uint8_t, 4096> buf{};
+    // A fake clock's pipe wakes a reader only at its deadline: read in 1 ms slices so
+    // arrival times (link-lost timing, rates) keep millisecond resolution in tests.
+    const bool slice = !clock.advances_by_itself();
+    for (;;) {
+      const std::int64_t start_ns = clock.now_ns();
+      if (start_ns >= deadline_ns) return {};
+      const std::int64_t until = slice ? std::min(deadline_ns, start_ns + kNsPerMs) : deadline_ns;
+      auto got = stream->read(buf, until);
+      const std::int64_t now_ns = clock.now_ns();
+      std::unique_lock lock(m);
+      if (!got) {
+        if (!lost) {
+          lost = true;
+          lost_reason = got.error().code == Errc::link_lost ? "the link hung up (" + got.error().message + ")"
+                                                            : "the link failed (" + got.error().message + ")";
+        }
+        cv.notify_all();
+        return std::unexpected(got.error());
+      }
+      if (*got > 0) {
+        decoder.feed(std::span<const std::uint8_t>(buf.data(), *got), [&](const FrameView& f) { handle(f, now_ns); });
+        const std::size_t done = collect(now_ns);
+        cv.notify_all();
+        if (until_sample && done > 0) return {};
+      }
+    }
+  }
+
+  bool has_ack(MessageType type, std::uint8_t seq, Ack& out) const {
+    for (const auto& a : acks)
+      if (a.acked_type == type && a.acked_seq == seq) {
+        out = a;
+        return true;
+      }
+    return false;
+  }
+
+  // Waits for `ready` (checked with `m` held) until deadline_ns, pumping when no receiver runs.
+  template <class Pred>
+  Result<bool> wait_for(std::int64_t deadline_ns, Pred ready) {
+    for (;;) {
+      {
+        std::unique_lock lock(m);
+        if (ready()) return true;
+        if (lost) return imucal::fail(Errc::link_lost, lost_reason);
+        if (running && clock.advances_by_itself()) {
+          const std::int64_t left = deadline_ns - clock.now_ns();
+          if (left <= 0) return false;
+          cv.wait_for(lock, std::chrono::nanoseconds(std::min<std::int64_t>(left, 5 * kNsPerMs)));
+          continue;
+        }
+      }
+      if (clock.now_ns() >= deadline_ns) {
+        std::unique_lock lock(m);
+        return ready();
+      }
+      if (running) {
+        clock.sleep_until(std::min(deadline_ns, clock.now_ns() + kNsPerMs));
+      } else if (auto r = pump(std::min(deadline_ns, clock.now_ns() + kNsPerMs), false); !r) {
+        return std::unexpected(r.error());
+      }
+    }
+  }
+
+  Result<void> send(const Message& msg, std::int64_t deadline_ns, std::uint8_t* seq_out = nullptr) {
+    FrameBuffer frame{};
+    std::size_t n = 0;
+    {
+      std::lock_guard lock(write_mutex);
+      if (seq_out) *seq_out = encoder.next_seq(message_type(msg));
+      n = encoder.encode(msg, frame);
+    }
+    auto r = stream->write(std::span<const std::uint8_t>(frame.data(), n), deadline_ns);
+    if (!r && r.error().code == Errc::link_lost) {
+      std::lock_guard lock(m);
+      if (!lost) {
+        lost = true;
+        lost_reason = "the link hung up (" + r.error().message + ")";
+      }
+    }
+    return r;
+  }
+
+  void receiver_loop() {
+    while (!stop.load()) {
+      if (auto r = pump(clock.now_ns() + 20 * kNsPerMs, false); !r) break;
+    }
+    running = false;
+    cv.notify_all();
+  }
+};
+
+Session::Session(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+Session::~Session() { close(); }
+
+Result<std::unique_ptr<Session>> Session::connect(std::unique_ptr<ByteStream> stream, const SessionOptions& options) {
+  if (!stream) throw std::invalid_argument("Session::connect: no stream");
+  if (auto e = options.validate()) throw std::invalid_argument("SessionOptions: " + *e);
+  auto impl = std::make_unique<Impl>(std::move(stream), options);
+  Impl& s = *impl;
+  const int attempts = options.retries + 1;
+  bool answered = false;
+  for (int a = 0; a < attempts && !answered; ++a) {
+    const std::int64_t deadline = s.clock.now_ns() + options.request_timeout_ms * kNsPerMs;
+    if (auto r = s.send(Hello{}, deadline); !r) return std::unexpected(r.error());
+    auto got = s.wait_for(deadline, [&] { return s.info.has_value(); });
+    if (!got) return std::unexpected(got.error());
+    answered = *got;
+  }
+  if (!answered)
+    return imucal::fail(Errc::timeout, fmt::format("no answer to hello from the gateway ({} attempts of {} ms)",
+                                                   attempts, options.request_timeout_ms));
+  if (s.info->protocol_version != kProtocolVersion)
+    return imucal::fail(Errc::unsupported, fmt::format("the gateway speaks protocol version {}, this program {}",
+                                                       s.info->protocol_version, kProtocolVersion));
+  s.mode = s.info->telemetry;
+  std::unique_ptr<Session> session(new Session(std::move(impl)));
+  if (options.telemetry && *options.telemetry != session->impl_->mode) {
+    if (auto r = session->request(LinkConfig{session->impl_->info->baud_bps, *options.telemetry}); !r)
+      return std::unexpected(r.error());
+    session->impl_->mode = *options.telemetry;
+  }
+  {
+    std::lock_guard lock(session->impl_->m);
+    session->impl_->last_telemetry_ns = session->impl_->clock.now_ns();
+  }
+  return session;
+}
+
+const GatewayInfo& Session::gateway_info() const noexcept { return *impl_->info; }
+TelemetryMode Session::telemetry_mode() const noexcept { return impl_->mode; }
+Clock& Session::clock() const noexcept { return impl_->clock; }
+ByteStream& Session::stream() noexcept { return *impl_->stream; }
+
+Result<void> Session::send(const Message& m, std::int64_t deadline_ns) { return impl_->send(m, deadline_ns); }
+
+Result<void> Session::request(const Message& msg) {
+  Impl& s = *impl_;
+  const MessageType type = message_type(msg);
+  const int attempts = s.o.retries + 1;
+  for (int a = 0; a < attempts; ++a) {
+    const std::int64_t deadline = s.clock.now_ns() + s.o.request_timeout_ms * kNsPerMs;
+    std::uint8_t seq = 0;
+    if (auto r = s.send(msg, deadline, &seq); !r) return r;
+    Ack ack;
+    auto got = s.wait_for(deadline, [&] { return s.has_ack(type, seq, ack); });
+    if (!got) return std::unexpected(got.error());
+    if (!*got) continue;
+    if (ack.status != AckStatus::ok)
+      return imucal::fail(Errc::device_nack, fmt::format("the gateway refused {}: {}", to_string(type),
+                                                         to_string(ack.status)));
+    return {};
+  }
+  return imucal::fail(Errc::timeout, fmt::format("no ack for {} from the gateway ({} attempts of {} ms)",
+                                                 to_string(type), attempts, s.o.request_timeout_ms));
+}
+
+Result<void> Session::pump(std::int64_t deadline_ns, bool until_sample) {
+  if (impl_->running) throw std::logic_error("Session::pump while the receiver thread runs");
+  return impl_->pump(deadline_ns, until_sample);
+}
+
+void Session::start_receiver() {
+  if (impl_->running) return;
+  impl_->stop = false;
+  impl_->running = true;
+  impl_->rx = std::thread([this] { impl_->receiver_loop(); });
+}
+
+void Session::stop_receiver() noexcept {
+  impl_->stop = true;
+  if (impl_->rx.joinable()) impl_->rx.join();
+  impl_->running = false;
+}
+
+bool Session::receiver_running() const noexcept { return impl_->running; }
+
+void Session::wait_until(std::int64_t t_ns) {
+  if (impl_->running) {
+    impl_->clock.sleep_until(t_ns);
+    return;
+  }
+  while (impl_->clock.now_ns() < t_ns) {
+    if (!impl_->pump(t_ns, false)) {
+      impl_->clock.sleep_until(t_ns);
+      return;
+    }
+  }
+}
+
+std::size_t Session::take_samples(std::vector<TelemetrySample>& out) {
+  std::lock_guard lock(impl_->m);
+  const std::size_t n = impl_->queue.size();
+  out.insert(out.end(), std::make_move_iterator(impl_->queue.begin()), std::make_move_iterator(impl_->queue.end()));
+  impl_->queue.clear();
+  return n;
+}
+
+std::optional<TelemetrySample> Session::latest() const {
+  std::lock_guard lock(impl_->m);
+  return impl_->assembler.latest();
+}
+
+LinkHealth Session::health() const {
+  const Impl& s = *impl_;
+  const std::int64_t now_ns = s.clock.now_ns();
+  std::lock_guard lock(s.m);
+  LinkHealth h;
+  h.since_telemetry_s = static_cast<double>(now_ns - s.last_telemetry_ns) * 1e-9;
+  h.decoder = s.decoder.stats();
+  h.assembler = s.assembler.stats();
+  h.samples_discarded = s.discarded;
+  h.unknown_frames = s.unknown;
+  h.gateway = s.gw_status;
+  if (s.snapshots.size() >= 2) {
+    const auto& a = s.snapshots.front();
+    const auto& b = s.snapshots.back();
+    const double dt = static_cast<double>(b.t_ns - a.t_ns) * 1e-9;
+    if (dt > 0) {
+      h.frames_per_s = static_cast<double>(b.good - a.good) / dt;
+      h.samples_per_s = static_cast<double>(b.samples - a.samples) / dt;
+      h.imu_samples_per_s = static_cast<double>(b.imu - a.imu) / dt;
+    }
+  }
+  if (s.lost) {
+    h.down_reason = s.lost_reason;
+  } else if (now_ns - s.last_telemetry_ns > s.o.link_lost_ms * kNsPerMs) {
+    h.down_reason = fmt::format("no telemetry for {:.0f} ms (limit {} ms)", h.since_telemetry_s * 1e3, s.o.link_lost_ms);
+  }
+  h.up = h.down_reason.empty();
+  return h;
+}
+
+Result<void> Session::check_link() const {
+  const Impl& s = *impl_;
+  const std::int64_t now_ns = s.clock.now_ns();
+  std::lock_guard lock(s.m);
+  if (s.lost) return imucal::fail(Errc::link_lost, s.lost_reason);
+  if (now_ns - s.last_telemetry_ns > s.o.link_lost_ms * kNsPerMs)
+    return imucal::fail(Errc::link_lost,
+                        fmt::format("no telemetry for {:.0f} ms (limit {} ms)",
+                                    static_cast<double>(now_ns - s.last_telemetry_ns) * 1e-6, s.o.link_lost_ms));
+  return {};
+}
+
+void Session::close() noexcept {
+  if (!impl_) return;
+  impl_->stop = true;
+  if (impl_->stream) impl_->stream->close();
+  if (impl_->rx.joinable()) impl_->rx.join();
+  impl_->running = false;
+}
+
+}  // namespace gimbal

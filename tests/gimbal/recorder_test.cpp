@@ -1,0 +1,162 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <gimbal/recorder.hpp>
+#include <imucal/run_log.hpp>
+
+namespace gimbal {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct TempDir {
+  TempDir() : path(fs::temp_directory_path() / ("recorder_test_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" + std::to_string(reinterpret_cast<std::uintptr_t>(this)))) {
+    fs::create_directories(path);
+  }
+  ~TempDir() { fs::remove_all(path); }
+  fs::path path;
+};
+
+TelemetrySample sample(int k) {
+  TelemetrySample s;
+  s.t_device_s = 100.0 + k * 0.004;
+  s.x.valid = true;
+  s.x.t_device_s = s.t_device_s;
+  s.x.mode = ControlMode::rate;
+  s.x.rate_ref_rad_s = 90 * kDegToRad;
+  s.x.rate_meas_rad_s = 89.5 * kDegToRad;
+  s.x.angle_meas_rad = (350 + k * 0.36) * kDegToRad;  // wraps past 360 at k = 28
+  s.x.current_a = 0.25;
+  s.x.pwm_duty = 0.1;
+  s.y.valid = k != 3;  // one tick without servo Y
+  s.y.mode = ControlMode::angle;
+  s.y.angle_ref_rad = 45 * kDegToRad;
+  s.y.angle_meas_rad = 45.1 * kDegToRad;
+  s.y.rate_meas_rad_s = 0;
+  s.y.current_a = 0.1;
+  s.y.pwm_duty = 0;
+  s.imu.valid = true;
+  s.imu.fresh = k % 2 == 0;
+  s.imu.data_index = static_cast<std::uint16_t>(k / 2);
+  s.imu.gyr1_lsb = {1, -2, 3};
+  s.imu.acc1_lsb = {0, 0, 16384};
+  s.imu.comp_lsb = {-100, 200, -300};
+  s.imu.temp_mpu6050_c = 30.25;
+  s.imu.temp_l3g4200d_c = 31;
+  s.imu.abs_p_pa = 101325;
+  s.imu.sent_data_set_num = 12;
+  return s;
+}
+
+TEST(Recorder, RowsReadBackWithMetadataInLogUnits) {
+  TempDir dir;
+  RecorderOptions o;
+  o.csv_path = dir.path / "sub" / "run.csv";
+  o.matlab_path = dir.path / "run.m";
+  o.device = "sim";
+  o.profile = "calibration.txt";
+  o.imu = "lab IMU #2";
+  o.created = "2024-05-01T12:00:00Z";
+  auto rec = Recorder::open(o);
+  ASSERT_TRUE(rec) << rec.error().what();
+  for (int k = 0; k < 50; ++k) ASSERT_TRUE((*rec)->add(sample(k)));
+  ASSERT_TRUE((*rec)->mark("stop", "finished"));
+  auto sum = (*rec)->close();
+  ASSERT_TRUE(sum) << sum.error().what();
+  EXPECT_EQ(sum->rows, 50u);
+  EXPECT_EQ(sum->imu_fresh_rows, 25u);
+  EXPECT_EQ(sum->rows_without_y, 1u);
+  EXPECT_NEAR(sum->duration_s, 49 * 0.004, 1e-9);
+  EXPECT_NE(sum->brief().find("recorded 50 rows"), std::string::npos);
+
+  auto log = imucal::read_run_log(o.csv_path);
+  ASSERT_TRUE(log) << log.error().what();
+  EXPECT_EQ(log->meta("format"), "gimbal-log/1");
+  EXPECT_EQ(log->metadata.front().first, "format");
+  EXPECT_EQ(log->meta("rate_hz"), "250");
+  EXPECT_EQ(log->meta("created"), "2024-05-01T12:00:00Z");
+  EXPECT_EQ(log->meta("device"), "sim");
+  EXPECT_EQ(log->meta("profile"), "calibration.txt");
+  EXPECT_EQ(log->meta("imu"), "lab IMU #2");
+  ASSERT_EQ(log->rows(), 50u);
+  for (auto c : imucal::standard_columns()) EXPECT_TRUE(log->has(c)) << c;
+  EXPECT_DOUBLE_EQ(log->at("t")[0], 0.0);
+  EXPECT_NEAR(log->at("t")[10], 0.04, 1e-12);
+  EXPECT_EQ(log->at("x_control_mode")[0], 2.0);
+  EXPECT_NEAR(log->at("x_w_ref")[0], 90.0, 1e-9);
+  EXPECT_TRUE(std::isnan(log->at("x_angle_ref")[0]));
+  EXPECT_NEAR(log->at("x_w_meas")[0], 89.5, 1e-9);
+  // Written wrapped to [0, 360), unwrapped by the reader.
+  EXPECT_NEAR(log->at("x_angle_meas")[40], 350 + 40 * 0.36, 1e-9);
+  EXPECT_NEAR(log->at("y_angle_ref")[0], 45.0, 1e-9);
+  EXPECT_TRUE(std::isnan(log->at("y_angle_meas")[3]));
+  EXPECT_EQ(log->at("gyr1_y")[5], -2.0);
+  EXPECT_EQ(log->at("acc1_z")[5], 16384.0);
+  EXPECT_EQ(log->at("comp_z")[5], -300.0);
+  EXPECT_EQ(log->at("imu_data_index")[7], 3.0);
+  EXPECT_EQ(log->at("temp_mpu6050")[0], 30.25);
+  EXPECT_EQ(log->at("abs_p")[0], 101325.0);
+  ASSERT_EQ(log->row_comments.size(), 1u);
+  EXPECT_EQ(log->row_comments[0].key, "stop");
+  EXPECT_EQ(log->row_comments[0].row, 50u);
+
+  std::ifstream m(*o.matlab_path);
+  std::stringstream text;
+  text << m.rdbuf();
+  EXPECT_NE(text.str().find("IMU_Acc1"), std::string::npos);
+  EXPECT_NE(text.str().find("x_angle_meas"), std::string::npos);
+}
+
+TEST(Recorder, SubtractsTheZeroAndSaysSo) {
+  TempDir dir;
+  RecorderOptions o;
+  o.csv_path = dir.path / "run.csv";
+  o.zero = {0.0, 45 * kDegToRad};
+  auto rec = Recorder::open(o);
+  ASSERT_TRUE(rec);
+  ASSERT_TRUE((*rec)->add(sample(0)));
+  ASSERT_TRUE((*rec)->close());
+  auto log = imucal::read_run_log(o.csv_path);
+  ASSERT_TRUE(log);
+  EXPECT_NEAR(log->at("y_angle_meas")[0], 0.1, 1e-9);
+  EXPECT_NEAR(log->at("y_angle_ref")[0], 0.0, 1e-9);
+  EXPECT_NE(log->meta("note").find("zero"), std::string::npos);
+}
+
+TEST(Recorder, FlushesAtLeastOncePerSecondOfData) {
+  TempDir dir;
+  RecorderOptions o;
+  o.csv_path = dir.path / "run.csv";
+  auto rec = Recorder::open(o);
+  ASSERT_TRUE(rec);
+  for (int k = 0; k <= 251; ++k) ASSERT_TRUE((*rec)->add(sample(k)));
+  // Without closing: the first second is on disk.
+  auto partial = imucal::read_run_log(o.csv_path);
+  ASSERT_TRUE(partial) << partial.error().what();
+  EXPECT_GE(partial->rows(), 250u);
+  ASSERT_TRUE((*rec)->close());
+}
+
+TEST(Recorder, OpenFailureNamesThePath) {
+  RecorderOptions o;
+  o.csv_path = "/proc/no/such/dir/run.csv";
+  auto rec = Recorder::open(o);
+  ASSERT_FALSE(rec);
+  EXPECT_EQ(rec.error().code, imucal::Errc::io_error);
+}
+
+TEST(Recorder, DatedNamesFollowTheSeed) {
+  const auto t = std::chrono::system_clock::from_time_t(0);
+  const auto p = dated_log_path("logs", ".csv", t);
+  EXPECT_EQ(p.parent_path(), fs::path("logs"));
+  EXPECT_EQ(p.extension(), ".csv");
+  EXPECT_EQ(p.stem().string().size(), std::string("1970-01-01_00-00-00").size());
+  EXPECT_EQ(iso8601_utc(t), "1970-01-01T00:00:00Z");
+}
+
+}  // namespace
+}  // namespace gimbal
