@@ -3,7 +3,7 @@
 file(GLOB _tool_dirs LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
 add_library(gimbalcal_cli STATIC ${CMAKE_CURRENT_SOURCE_DIR}/common/cli.cpp)
 target_include_directories(gimbalcal_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common)
-target_link_libraries(gimbalcal_cli PUBLIC GimbalCal::imucal CLI11::CLI11 fmt::fmt)
+target_link_libraries(gimbalcal_cli PUBLIC GimbalCal::imucal CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
 target_compile_definitions(gimbalcal_cli PUBLIC GIMBALCAL_VERSION="${PROJECT_VERSION}")
 gimbalcal_target_defaults(gimbalcal_cli)
 foreach(_dir ${_tool_dirs})

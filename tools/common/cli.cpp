@@ -47,4 +47,6 @@ void install_signal_flag() {
 
 int pending_signal() noexcept { return g_signal.load(); }
 
+const std::atomic<int>& signal_flag() noexcept { return g_signal; }
+
 }  // namespace cli

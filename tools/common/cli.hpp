@@ -25,5 +25,7 @@ int parse(CLI::App& app, int argc, char** argv);
 // SIGINT/SIGTERM only set this flag (value: the signal number); loops poll it.
 void install_signal_flag();
 int pending_signal() noexcept;
+// The flag itself, for library loops that take a cancel flag (gimbal::Controller::run).
+const std::atomic<int>& signal_flag() noexcept;
 
 }  // namespace cli

@@ -1,0 +1,111 @@
+#pragma once
+// gimbal-ctl's subcommands, one per <name>_cmd.cpp, and what they share: the
+// settings (defaults < config file < GIMBAL_DEVICE < flags), opening a device as a
+// Session (the in-process virtual gimbal for `sim`), and the recorded motion run
+// that manual, run and chirp have in common.
+
+#include <CLI/CLI.hpp>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <gimbal/control.hpp>
+#include <gimbal/profile.hpp>
+#include <gimbal/recorder.hpp>
+#include <gimbal/session.hpp>
+
+namespace gimbal_ctl {
+
+// Exit code when the link was lost (after the servos were told to stop).
+inline constexpr int kExitLinkLost = 4;
+
+struct Globals {
+  std::string device;        // --device (empty: GIMBAL_DEVICE, then the config file)
+  std::string config_path;   // --config (empty: the default path)
+  std::string zero_file;     // --zero-file (empty: config, then the default path); "none": no zero
+  std::string telemetry = "auto";
+  double max_rate_deg_s = 360.0;
+  double link_lost_ms = 100.0;
+  std::string sim_config;    // --sim-config for `sim`
+  bool quiet = false;
+  int verbose = 0;
+};
+
+struct Settings {
+  std::string device;         // the URI text
+  std::string device_source;  // "--device", "GIMBAL_DEVICE", "config file …"
+  std::filesystem::path zero_file;  // empty: none
+  gimbal::ZeroOffsets zero;
+  gimbal::ControlLimits limits;
+  std::filesystem::path log_dir = "logs";
+  std::string imu;            // config `imu` → log metadata
+};
+
+// Resolves the settings; prints the problem and returns nullopt on failure
+// (`need_device`: a missing device is an error).
+std::optional<Settings> resolve_settings(const Globals& g, bool need_device, int& exit_code);
+
+// An open gateway: the Session, and the virtual gimbal behind it for `sim`.
+class Connection {
+ public:
+  Connection();
+  ~Connection();
+  Connection(Connection&&) noexcept;
+  Connection& operator=(Connection&&) noexcept;
+  gimbal::Session& session() { return *session_; }
+  std::string description;  // for messages and log metadata
+
+  std::unique_ptr<gimbal::Session> session_;
+  struct Sim;
+  std::unique_ptr<Sim> sim_;
+};
+
+// Prints what went wrong and returns nullopt on failure.
+std::optional<Connection> open_connection(const Globals& g, const Settings& s);
+
+// Diagnostics on stderr, honouring -q / -v.
+void info(const Globals& g, const std::string& text);
+void debug(const Globals& g, const std::string& text);
+void error(const std::string& text);
+
+// Recording flags of manual, run and chirp.
+struct RecordFlags {
+  std::string log;       // --log FILE.csv ("" with the flag: dated name)
+  bool log_given = false;
+  bool no_log = false;
+  std::string matlab;    // --matlab FILE.m ("" with the flag: beside the CSV)
+  bool matlab_given = false;
+  std::string note;
+};
+void add_record_flags(CLI::App& app, RecordFlags& f);
+
+struct MotionJob {
+  std::string what;                 // "manual", "profile calibration.txt", "chirp"
+  std::string profile_meta;         // log metadata `profile`
+  gimbal::CommandSource source;     // nullopt ends
+  double total_s = 0;               // 0: open-ended (manual without --time)
+  std::function<std::string(std::int64_t tick)> row_text;  // "row 3/12 (line 14)" for progress
+  bool limit_is_time = false;       // reaching the source's end means the --time limit
+};
+
+// Connects, records, streams the job at 250 Hz, stops safely; prints the summary.
+// Returns the exit code (0, 1, kExitLinkLost, 128+N).
+int run_motion(const Globals& g, const Settings& s, const RecordFlags& rec, const MotionJob& job);
+
+struct Command {
+  CLI::App* app = nullptr;
+  std::function<int()> run;
+};
+
+Command add_list_command(CLI::App& parent, Globals& g);
+Command add_status_command(CLI::App& parent, Globals& g);
+Command add_send_command(CLI::App& parent, Globals& g);
+Command add_zero_command(CLI::App& parent, Globals& g);
+Command add_manual_command(CLI::App& parent, Globals& g);
+Command add_run_command(CLI::App& parent, Globals& g);
+Command add_chirp_command(CLI::App& parent, Globals& g);
+Command add_monitor_command(CLI::App& parent, Globals& g);
+
+}  // namespace gimbal_ctl

@@ -1,0 +1,343 @@
+// Settings, device opening and the recorded motion run shared by the subcommands.
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+
+#include <fmt/format.h>
+#include <gimbal/device_uri.hpp>
+#include <gimbal/memory_pipe.hpp>
+#include <gimbal/zero_store.hpp>
+
+#include "cli.hpp"
+#include "commands.hpp"
+
+#if __has_include(<gimbal/virtual_gimbal.hpp>)
+#include <gimbal/virtual_gimbal.hpp>
+#define GIMBAL_CTL_HAVE_SIM 1
+#else
+#define GIMBAL_CTL_HAVE_SIM 0
+#endif
+
+namespace gimbal_ctl {
+
+namespace fs = std::filesystem;
+
+void info(const Globals& g, const std::string& text) {
+  if (!g.quiet) std::cerr << text << "\n";
+}
+void debug(const Globals& g, const std::string& text) {
+  if (g.verbose > 0 && !g.quiet) std::cerr << text << "\n";
+}
+void error(const std::string& text) { std::cerr << "gimbal-ctl: " << text << "\n"; }
+
+namespace {
+
+std::string trim(std::string s) {
+  const auto a = s.find_first_not_of(" \t\r");
+  const auto b = s.find_last_not_of(" \t\r");
+  return a == std::string::npos ? std::string() : s.substr(a, b - a + 1);
+}
+
+}  // namespace
+
+std::optional<Settings> resolve_settings(const Globals& g, bool need_device, int& exit_code) {
+  Settings s;
+  exit_code = cli::kRuntimeFailure;
+  std::string cfg_device, cfg_zero;
+  const fs::path cfg = g.config_path.empty() ? gimbal::default_config_path("gimbal-ctl.conf") : fs::path(g.config_path);
+  if (!g.config_path.empty() && !fs::exists(cfg)) {
+    error(fmt::format("{}: config file not found", cfg.string()));
+    return std::nullopt;
+  }
+  if (fs::exists(cfg)) {
+    std::ifstream in(cfg);
+    std::string line;
+    for (std::size_t n = 1; std::getline(in, line); ++n) {
+      if (const auto h = line.find('#'); h != std::string::npos) line.resize(h);
+      line = trim(line);
+      if (line.empty()) continue;
+      const auto eq = line.find('=');
+      if (eq == std::string::npos) {
+        error(fmt::format("{}:{}: expected key = value", cfg.string(), n));
+        return std::nullopt;
+      }
+      const std::string key = trim(line.substr(0, eq)), value = trim(line.substr(eq + 1));
+      if (key == "device") cfg_device = value;
+      else if (key == "zero_file") cfg_zero = value;
+      else if (key == "log_dir") s.log_dir = value;
+      else if (key == "imu") s.imu = value;
+      else if (key == "max_rate_deg_s") {
+        char* end = nullptr;
+        const double v = std::strtod(value.c_str(), &end);
+        if (end == value.c_str() || *end || !(v > 0)) {
+          error(fmt::format("{}:{}: max_rate_deg_s: expected a number > 0, got \"{}\"", cfg.string(), n, value));
+          return std::nullopt;
+        }
+        s.limits.max_rate_rad_s = v * gimbal::kDegToRad;
+      } else {
+        error(fmt::format("{}:{}: unknown key \"{}\" (device, zero_file, log_dir, imu, max_rate_deg_s)", cfg.string(),
+                          n, key));
+        return std::nullopt;
+      }
+    }
+  }
+  if (g.max_rate_deg_s != 360.0) s.limits.max_rate_rad_s = g.max_rate_deg_s * gimbal::kDegToRad;
+  if (auto e = s.limits.validate()) {
+    error(*e);
+    exit_code = cli::kUsage;
+    return std::nullopt;
+  }
+  if (!g.device.empty()) {
+    s.device = g.device;
+    s.device_source = "--device";
+  } else if (const char* env = std::getenv("GIMBAL_DEVICE"); env && *env) {
+    s.device = env;
+    s.device_source = "GIMBAL_DEVICE";
+  } else if (!cfg_device.empty()) {
+    s.device = cfg_device;
+    s.device_source = "config file " + cfg.string();
+  } else if (need_device) {
+    error("no device: give --device URI, set GIMBAL_DEVICE, or put `device = URI` in " + cfg.string() +
+          " (`gimbal-ctl list` shows what is attached; `--device sim` is the virtual gimbal)");
+    exit_code = cli::kUsage;
+    return std::nullopt;
+  }
+  const std::string zero = !g.zero_file.empty() ? g.zero_file : cfg_zero;
+  if (zero != "none") {
+    s.zero_file = zero.empty() ? gimbal::default_config_path("zero.json") : fs::path(zero);
+    if (fs::exists(s.zero_file)) {
+      auto z = gimbal::read_zero_file(s.zero_file);
+      if (!z) {
+        error(z.error().what());
+        return std::nullopt;
+      }
+      s.zero = *z;
+    }
+  }
+  exit_code = cli::kOk;
+  return s;
+}
+
+struct Connection::Sim {
+#if GIMBAL_CTL_HAVE_SIM
+  std::unique_ptr<gimbal::VirtualGimbal> gimbal;
+#endif
+  ~Sim() {
+#if GIMBAL_CTL_HAVE_SIM
+    if (gimbal) gimbal->stop();
+#endif
+  }
+};
+
+Connection::Connection() = default;
+Connection::~Connection() {
+  if (session_) session_->close();
+  session_.reset();
+  sim_.reset();
+}
+Connection::Connection(Connection&&) noexcept = default;
+Connection& Connection::operator=(Connection&&) noexcept = default;
+
+std::optional<Connection> open_connection(const Globals& g, const Settings& s) {
+  using gimbal::DeviceKind;
+  auto uri = gimbal::parse_device_uri(s.device);
+  if (!uri) {
+    error(fmt::format("--device {}: {}", s.device, uri.error().message));
+    return std::nullopt;
+  }
+  gimbal::SessionOptions so;
+  so.link_lost_ms = static_cast<std::int64_t>(g.link_lost_ms);
+  if (g.telemetry == "auto")
+    so.telemetry = (uri->kind == DeviceKind::sim || uri->baud >= 500000) ? gimbal::TelemetryMode::full
+                                                                         : gimbal::TelemetryMode::reduced;
+  else if (g.telemetry == "keep")
+    so.telemetry = std::nullopt;
+  else
+    so.telemetry = gimbal::parse_telemetry_mode(g.telemetry);
+
+  Connection c;
+  c.description = gimbal::to_string(*uri);
+  std::unique_ptr<gimbal::ByteStream> stream;
+  switch (uri->kind) {
+    case DeviceKind::serial:
+    case DeviceKind::ftdi: {
+      auto st = gimbal::open_byte_stream(*uri);
+      if (!st) {
+        error(st.error().what());
+        return std::nullopt;
+      }
+      stream = std::move(*st);
+      break;
+    }
+    case DeviceKind::socketcan:
+      error(fmt::format("{}: the CAN data path is not implemented; gimbal-ctl talks to the gateway over its UART "
+                        "(serial:/dev/ttyUSB0, ftdi:SERIAL). `gimbal-ctl list` shows CAN interfaces only.",
+                        c.description));
+      return std::nullopt;
+    case DeviceKind::pty:
+      error("pty: start `gimbal-sim`, then pass the slave path it prints (e.g. --device /dev/pts/3@1000000)");
+      return std::nullopt;
+    case DeviceKind::replay:
+      error(fmt::format("{}: replay is not supported by gimbal-ctl", c.description));
+      return std::nullopt;
+    case DeviceKind::sim: {
+#if GIMBAL_CTL_HAVE_SIM
+      gimbal::VirtualGimbalOptions vo;
+      if (!g.sim_config.empty()) {
+        auto loaded = gimbal::VirtualGimbalOptions::from_file(g.sim_config);
+        if (!loaded) {
+          error(loaded.error().what());
+          return std::nullopt;
+        }
+        vo = *loaded;
+      }
+      auto pipe = gimbal::make_memory_pipe(gimbal::MemoryPipeOptions{});
+      c.sim_ = std::make_unique<Connection::Sim>();
+      c.sim_->gimbal = std::make_unique<gimbal::VirtualGimbal>(vo);
+      c.sim_->gimbal->start(std::move(pipe.device));
+      stream = std::move(pipe.host);
+      c.description = "sim (in-process virtual gimbal)";
+      break;
+#else
+      error("sim: this build has no virtual gimbal");
+      return std::nullopt;
+#endif
+    }
+  }
+  debug(g, fmt::format("connecting to {} ({})", c.description, s.device_source));
+  auto session = gimbal::Session::connect(std::move(stream), so);
+  if (!session) {
+    error(fmt::format("{}: {}", c.description, session.error().what()));
+    return std::nullopt;
+  }
+  c.session_ = std::move(*session);
+  const auto& gi = c.session_->gateway_info();
+  debug(g, fmt::format("gateway firmware {}.{}.{}, protocol {}, {} baud, telemetry {}", gi.firmware_major,
+                       gi.firmware_minor, gi.firmware_patch, gi.protocol_version, gi.baud_bps,
+                       gimbal::to_string(c.session_->telemetry_mode())));
+  return c;
+}
+
+void add_record_flags(CLI::App& app, RecordFlags& f) {
+  app.add_option_function<std::string>(
+         "--log", [&f](const std::string& v) { f.log = v, f.log_given = true; },
+         "record to this CSV (docs/spec/log-format.md); without a value or without the flag: logs/DATE_TIME.csv")
+      ->expected(0, 1)
+      ->type_name("FILE.csv");
+  app.add_flag("--no-log", f.no_log, "do not record");
+  app.add_option_function<std::string>(
+         "--matlab", [&f](const std::string& v) { f.matlab = v, f.matlab_given = true; },
+         "also write a Matlab/Octave script of the run at the end (without a value: beside the CSV, .m)")
+      ->expected(0, 1)
+      ->type_name("FILE.m");
+  app.add_option("--note", f.note, "free text for the log's `note` metadata");
+}
+
+namespace {
+
+std::string link_text(const gimbal::LinkHealth& h) {
+  return fmt::format("link {} {:.0f} frames/s, {} corrupt, {} dropped", h.up ? "up" : "DOWN", h.frames_per_s,
+                     h.decoder.corrupt, h.decoder.dropped);
+}
+
+}  // namespace
+
+int run_motion(const Globals& g, const Settings& s, const RecordFlags& rec, const MotionJob& job) {
+  auto conn = open_connection(g, s);
+  if (!conn) return cli::kRuntimeFailure;
+  gimbal::Session& session = conn->session();
+  if (const int sig = cli::pending_signal()) return 128 + sig;
+
+  std::unique_ptr<gimbal::Recorder> recorder;
+  if (!rec.no_log) {
+    gimbal::RecorderOptions ro;
+    const auto now = std::chrono::system_clock::now();
+    ro.csv_path = rec.log.empty() ? gimbal::dated_log_path(s.log_dir, ".csv", now) : fs::path(rec.log);
+    if (rec.matlab_given) ro.matlab_path = rec.matlab.empty() ? fs::path(ro.csv_path).replace_extension(".m") : fs::path(rec.matlab);
+    ro.device = conn->description;
+    ro.profile = job.profile_meta;
+    ro.imu = s.imu;
+    ro.note = rec.note;
+    ro.zero = s.zero;
+    ro.created = gimbal::iso8601_utc(now);
+    auto r = gimbal::Recorder::open(ro);
+    if (!r) {
+      error(r.error().what());
+      return cli::kRuntimeFailure;
+    }
+    recorder = std::move(*r);
+  } else if (rec.matlab_given) {
+    error("--matlab needs a recording (drop --no-log)");
+    return cli::kUsage;
+  }
+
+  session.start_receiver();
+  if (recorder) recorder->start(session);
+  gimbal::ControlOptions co;
+  co.limits = s.limits;
+  co.zero = s.zero;
+  gimbal::Controller controller(session, co);
+
+  const bool tty = isatty(STDERR_FILENO) != 0;
+  const std::int64_t progress_every = tty ? 250 : 1250;
+  info(g, fmt::format("{} on {}{}", job.what, conn->description,
+                      job.total_s > 0 ? fmt::format(", {:.1f} s", job.total_s) : std::string(", until Ctrl-C")));
+  auto observer = [&](const gimbal::TickInfo& t, const gimbal::GimbalCommand&) {
+    if (g.quiet || t.tick % progress_every != 0 || t.tick == 0) return;
+    const std::string total = job.total_s > 0 ? fmt::format(" / {:6.1f}", job.total_s) : std::string();
+    const std::string row = job.row_text ? " " + job.row_text(t.tick) : std::string();
+    std::cerr << fmt::format("{}[{:6.1f}{} s]{} | {}", tty ? "\r" : "", t.t_s, total, row, link_text(session.health()))
+              << (tty ? "\x1b[K" : "\n") << std::flush;
+  };
+  const gimbal::RunSummary run = controller.run(job.source, &cli::signal_flag(), observer);
+  if (tty && !g.quiet) std::cerr << "\n";
+
+  const gimbal::LinkHealth health = session.health();
+  int code = cli::kOk;
+  std::string stop_text;
+  switch (run.reason) {
+    case gimbal::StopReason::finished:
+      stop_text = job.limit_is_time ? "time limit reached" : "finished";
+      break;
+    case gimbal::StopReason::time_limit: stop_text = "time limit reached"; break;
+    case gimbal::StopReason::cancelled:
+      code = 128 + cli::pending_signal();
+      stop_text = fmt::format("interrupted by signal {}; servos stopped (rate 0, then hold)", cli::pending_signal());
+      break;
+    case gimbal::StopReason::link_lost:
+      code = kExitLinkLost;
+      stop_text = "LINK LOST: " + run.message + "; stop sent (rate 0)";
+      break;
+    case gimbal::StopReason::limit:
+      code = cli::kRuntimeFailure;
+      stop_text = "refused a command over the limits: " + run.message;
+      break;
+  }
+  if (run.reason == gimbal::StopReason::link_lost || run.reason == gimbal::StopReason::limit) error(stop_text);
+  else info(g, stop_text);
+  info(g, fmt::format("ticks: {} sent, {} late (> 1 ms), latency p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms", run.timing.ticks,
+                      run.timing.late_ticks, run.timing.p50_ms, run.timing.p99_ms, run.timing.max_ms));
+  info(g, fmt::format("link: {} frames, {} corrupt, {} dropped, {} servo ticks, {} without servo Y, {} IMU samples",
+                      health.decoder.good, health.decoder.corrupt, health.decoder.dropped, health.assembler.samples,
+                      health.assembler.unpaired_y, health.assembler.imu_samples));
+  if (recorder) {
+    auto stopped = recorder->stop();
+    (void)recorder->mark("stop", std::string(gimbal::to_string(run.reason)));
+    auto sum = recorder->close();
+    if (!stopped || !sum) {
+      error(!stopped ? stopped.error().what() : sum.error().what());
+      if (code == cli::kOk) code = cli::kRuntimeFailure;
+    } else {
+      // Always said, even with -q: it is what the run produced.
+      std::cerr << sum->brief() << "\n";
+      std::cout << sum->csv_path.string() << "\n";
+    }
+  }
+  return code;
+}
+
+}  // namespace gimbal_ctl
