@@ -29,6 +29,7 @@ struct Globals {
   double max_rate_deg_s = 360.0;
   double link_lost_ms = 100.0;
   std::string sim_config;    // --sim-config for `sim`
+  int rt_priority = 20;      // --rt-priority: SCHED_FIFO for the 250 Hz loop (0: off)
   bool quiet = false;
   int verbose = 0;
 };

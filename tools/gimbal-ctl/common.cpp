@@ -280,6 +280,7 @@ int run_motion(const Globals& g, const Settings& s, const RecordFlags& rec, cons
   gimbal::ControlOptions co;
   co.limits = s.limits;
   co.zero = s.zero;
+  co.realtime_priority = g.rt_priority;
   gimbal::Controller controller(session, co);
 
   const bool tty = isatty(STDERR_FILENO) != 0;
@@ -319,8 +320,9 @@ int run_motion(const Globals& g, const Settings& s, const RecordFlags& rec, cons
   }
   if (run.reason == gimbal::StopReason::link_lost || run.reason == gimbal::StopReason::limit) error(stop_text);
   else info(g, stop_text);
-  info(g, fmt::format("ticks: {} sent, {} late (> 1 ms), latency p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms", run.timing.ticks,
-                      run.timing.late_ticks, run.timing.p50_ms, run.timing.p99_ms, run.timing.max_ms));
+  info(g, fmt::format("ticks: {} sent, {} late (> 1 ms), latency p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms ({})",
+                      run.timing.ticks, run.timing.late_ticks, run.timing.p50_ms, run.timing.p99_ms, run.timing.max_ms,
+                      run.realtime ? fmt::format("SCHED_FIFO {}", g.rt_priority) : "normal scheduling"));
   info(g, fmt::format("link: {} frames, {} corrupt, {} dropped, {} servo ticks, {} without servo Y, {} IMU samples",
                       health.decoder.good, health.decoder.corrupt, health.decoder.dropped, health.assembler.samples,
                       health.assembler.unpaired_y, health.assembler.imu_samples));

@@ -34,6 +34,9 @@ int main(int argc, char** argv) {
   app.add_option("--link-lost-ms", g.link_lost_ms, "no telemetry for this long stops the motion")
       ->check(CLI::Range(10.0, 10000.0));
   app.add_option("--sim-config", g.sim_config, "virtual gimbal options (JSON) for --device sim")->type_name("FILE");
+  app.add_option("--rt-priority", g.rt_priority,
+                 "SCHED_FIFO priority of the 250 Hz loop, best effort (needs CAP_SYS_NICE or an rtprio limit); 0: off")
+      ->check(CLI::Range(0, 99));
   app.add_flag("-q,--quiet", g.quiet, "no progress or diagnostics on stderr");
   app.add_flag("-v,--verbose", g.verbose, "more diagnostics on stderr");
   app.footer(cli::exit_codes_help(false, true) +

@@ -32,6 +32,10 @@ struct ControlOptions {
   // false: a source that ends leaves its last command in force (e.g. an angle hold)
   // instead of the safe stop; cancellation, link loss and limits still stop.
   bool safe_stop_when_finished = true;
+  // > 0: run() asks for SCHED_FIFO at this priority (1…99) for its thread, best
+  // effort (needs CAP_SYS_NICE or an rtprio limit); RunSummary::realtime says whether
+  // it took. The previous policy is restored when run() returns.
+  int realtime_priority = 0;
 
   GIMBAL_EXPORT std::optional<std::string> validate() const;
 };
@@ -84,6 +88,7 @@ struct RunSummary {
   TickStats timing;
   double elapsed_s = 0.0;
   bool safe_stop_done = false;
+  bool realtime = false;  // the loop ran under SCHED_FIFO
   std::string brief() const;  // one line
 };
 

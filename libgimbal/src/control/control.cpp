@@ -1,3 +1,6 @@
+#include <pthread.h>
+#include <sched.h>
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -15,6 +18,29 @@ std::uint8_t next_config_counter(Clock& clock) {
   const auto base = static_cast<unsigned>(clock.now_ns() / 1'000'000);
   return static_cast<std::uint8_t>(1 + (base + 37u * count.fetch_add(1)) % 255u);
 }
+// Raises the calling thread to SCHED_FIFO for its lifetime, if allowed.
+class RealtimeScope {
+ public:
+  explicit RealtimeScope(int priority) {
+    if (priority <= 0) return;
+    if (pthread_getschedparam(pthread_self(), &old_policy_, &old_param_) != 0) return;
+    sched_param p{};
+    p.sched_priority = priority;
+    active_ = pthread_setschedparam(pthread_self(), SCHED_FIFO, &p) == 0;
+  }
+  ~RealtimeScope() {
+    if (active_) pthread_setschedparam(pthread_self(), old_policy_, &old_param_);
+  }
+  RealtimeScope(const RealtimeScope&) = delete;
+  RealtimeScope& operator=(const RealtimeScope&) = delete;
+  bool active() const noexcept { return active_; }
+
+ private:
+  int old_policy_ = SCHED_OTHER;
+  sched_param old_param_{};
+  bool active_ = false;
+};
+
 }  // namespace
 
 std::optional<std::string> ControlOptions::validate() const {
@@ -23,6 +49,7 @@ std::optional<std::string> ControlOptions::validate() const {
   if (late_threshold_ns <= 0) return "late_threshold_ns must be > 0";
   if (!(brake_s >= 0) || !(hold_s >= 0)) return "brake_s and hold_s must be >= 0";
   if (write_timeout_ms <= 0) return "write_timeout_ms must be > 0";
+  if (realtime_priority < 0 || realtime_priority > 99) return "realtime_priority must be in 0…99";
   if (!std::isfinite(zero.x_rad) || !std::isfinite(zero.y_rad)) return "zero offsets must be finite";
   return std::nullopt;
 }
@@ -101,6 +128,8 @@ Result<void> Controller::send(const GimbalCommand& c) { return send_checked(c); 
 RunSummary Controller::run(const CommandSource& source, const std::atomic<int>* cancel, const TickObserver& observer) {
   Clock& clock = session_.clock();
   RunSummary out;
+  const RealtimeScope rt(o_.realtime_priority);
+  out.realtime = rt.active();
   JitterStats jitter;
   const double period_ns = 1e9 / o_.tick_rate_hz;
   const std::int64_t t0 = clock.now_ns();
