@@ -9,7 +9,10 @@ pkgs=(cmake ninja-build g++ pkgconf
       libusb-1.0-0-dev linux-libc-dev
       libgtest-dev libgmock-dev libbenchmark-dev)
 if [[ "${1:-}" == "--test" ]]; then
-  pkgs+=(python3)
+  # octave: loads the Matlab export in tests/imucal/matlab_octave_test.cpp (skipped without it).
+  # clang-16 + libclang-rt-16-dev: the libFuzzer build (scripts/fuzz.sh); clang 14 cannot
+  # compile libstdc++ 12's <expected>. tmux: drives terminal UIs in tests.
+  pkgs+=(python3 octave clang-16 libclang-rt-16-dev tmux)
 fi
 
 missing=()

@@ -144,16 +144,19 @@ class IMUCAL_EXPORT RunLogWriter {
 };
 
 // Matlab/Octave script creating t, x_*, y_*, IMU_Acc1 (N×3), … (log-format.md):
-// the data as one numeric matrix literal sliced into the named arrays, so Octave's
-// run('file.m') parses it quickly; missing values and absent columns are NaN;
+// the rows as one cell array of text lines, converted by a single sscanf and
+// sliced into the named arrays, so Octave's run('file.m') stays fast (a numeric
+// matrix literal is ~4x slower to parse); missing values and absent columns are NaN;
 // metadata as `%` comments; ±Inf as Inf. Errc::io_error on OS failure.
 IMUCAL_EXPORT Result<void> write_matlab(const std::filesystem::path& path, const RunLog& log);
 
 // The canonical column order of log-format.md.
 IMUCAL_EXPORT std::span<const std::string_view> standard_columns() noexcept;
 
-// Unwraps a degree angle sequence in place (jumps > 180° between consecutive
-// finite samples are wraps, removed by whole turns). NaNs are kept and skipped.
+// Unwraps a degree angle sequence in place: a step between consecutive finite
+// samples of more than 180° and less than 360° is a wrap and is removed by one
+// turn; steps of a full turn or more cannot come from wrapped values and are kept.
+// NaNs are kept and skipped. Unwrapping an unwrapped sequence changes nothing.
 IMUCAL_EXPORT void unwrap_deg(std::vector<double>& angle_deg);
 
 }  // namespace imucal
