@@ -1,15 +1,27 @@
 #!/usr/bin/env bash
 # The main job, end to end, on a fresh machine: install what is missing, build,
-# record a calibration run, fit it, print the parameters and their errors
-# against the truth. Until the virtual gimbal drives it, the run comes from the
-# synthetic generator (same physics, same sensor models).
-# Usage: scripts/demo.sh [OUT_DIR]   (default: out/demo)
+# then the first complete calibration on the virtual gimbal: gimbal-sim serves it
+# on a pseudo-terminal, gimbal-ctl runs the recommended calibration profile over
+# that PTY recording a log (and its Matlab export), imucal-fit fits the log and
+# prints the parameter table and the errors against the simulator's truth.
+# About 3 minutes of motion in real time.
+# Usage: scripts/demo.sh [OUT_DIR] [PROFILE]   (default: out/demo, examples/profiles/calibration.txt)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
 scripts/build.sh build >/dev/null
 out=${1:-out/demo}
+profile=${2:-examples/profiles/calibration.txt}
 mkdir -p "$out"
 bin=build/bin
-"$bin/imucal-synth" -o "$out/run.csv" --truth-out "$out/truth.json" --duration-s 90 --seed 1
+
+"$bin/gimbal-sim" --truth-out "$out/truth.json" --duration-s 600 >"$out/sim-device.txt" 2>"$out/sim.log" &
+sim=$!
+trap 'kill -TERM "$sim" 2>/dev/null; wait "$sim" 2>/dev/null || true' EXIT
+for _ in $(seq 50); do [[ -s $out/sim-device.txt ]] && break; sleep 0.1; done
+device="serial:$(head -1 "$out/sim-device.txt")@1000000"
+echo "virtual gimbal on $device" >&2
+
+"$bin/gimbal-ctl" --device "$device" --zero-file none run "$profile" \
+  --log "$out/run.csv" --matlab "$out/run.m" >/dev/null
 "$bin/imucal-fit" "$out/run.csv" -o "$out/calibration.json" --truth "$out/truth.json"

@@ -33,6 +33,10 @@ if(GIMBALCAL_BUILD_TOOLS)
     get_filename_component(_n ${_t} NAME_WE)
     add_test(NAME cli.${_n} COMMAND bash ${_t} ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
     set_tests_properties(cli.${_n} PROPERTIES LABELS system TIMEOUT 300)
+    if(_n STREQUAL "end_to_end")
+      # A minute of real time over a PTY: not repeated under the sanitizers.
+      set_tests_properties(cli.${_n} PROPERTIES LABELS "system;slow")
+    endif()
   endforeach()
 endif()
 
