@@ -16,6 +16,9 @@ cleanup() {
 trap cleanup EXIT
 fails=0
 ctl=$bin/gimbal-ctl
+# The 100 ms link watchdog is tested exactly in the unit tests (fake clock); a
+# shared CI machine can stall a process longer than that, so motion here gets 1 s.
+export GIMBAL_CTL_TEST_LINK="--link-lost-ms 1000"
 check() {  # check NAME EXPECTED_RC ACTUAL_RC
   if [[ $2 -ne $3 ]]; then echo "FAIL $1: exit $3, expected $2"; fails=$((fails + 1)); else echo "ok   $1"; fi
 }
@@ -73,7 +76,7 @@ if "$ctl" -d sim status >"$tmp/status.txt" 2>"$tmp/status.err"; then
   expect_text "status json says link_up" "$tmp/status.json" '"link_up": true'
 
   # SIGINT during a manual run: safe stop, exit 130, the log readable, the rows said.
-  "$ctl" -d sim manual --servo both --mode rate --value 60 --log "$tmp/manual.csv" --matlab \
+  "$ctl" -d sim $GIMBAL_CTL_TEST_LINK manual --servo both --mode rate --value 60 --log "$tmp/manual.csv" --matlab \
     >"$tmp/manual.out" 2>"$tmp/manual.err" &
   pid=$!
   sleep 2
@@ -98,31 +101,32 @@ if "$ctl" -d sim status >"$tmp/status.txt" 2>"$tmp/status.err"; then
   fi
   "$bin/imucal-fit" --help >/dev/null 2>&1  # the reader is libimucal's; the row check above is the format check
 
-  "$ctl" -d sim manual --servo y --mode angle --value 30 --no-log >/dev/null 2>"$tmp/term.err" &
+  "$ctl" -d sim $GIMBAL_CTL_TEST_LINK manual --servo y --mode angle --value 30 --no-log >/dev/null 2>"$tmp/term.err" &
   pid=$!
   sleep 1.5
   kill -TERM $pid
   wait $pid
   check "SIGTERM exits 143" 143 $?
 
-  "$ctl" -d sim -q manual --servo x --mode rate --value 30 --time 1 --log "$tmp/timed.csv" >/dev/null 2>"$tmp/timed.err"
+  "$ctl" -d sim -q $GIMBAL_CTL_TEST_LINK manual --servo x --mode rate --value 30 --time 1 --log "$tmp/timed.csv" >/dev/null 2>"$tmp/timed.err"
   check "manual --time ends by itself" 0 $?
   rows=$(grep -vc '^#' "$tmp/timed.csv")
-  [[ $rows -ge 230 && $rows -le 340 ]]
-  check "1 s at 250 Hz plus the stop is about 250 rows ($rows lines)" 0 $?
+  # 1 s of motion, then the safe stop (0.3 s at rate 0, 0.1 s hold): 1.4 s at 250 Hz.
+  [[ $rows -ge 330 && $rows -le 380 ]]
+  check "1 s at 250 Hz plus the stop is about 350 rows ($rows lines)" 0 $?
 
-  (cd "$tmp" && "$ctl" -d sim -q chirp --servo y --mode angle --min 35 --max 45 --period-start-s 0.5 \
+  (cd "$tmp" && "$ctl" -d sim -q $GIMBAL_CTL_TEST_LINK chirp --servo y --mode angle --min 35 --max 45 --period-start-s 0.5 \
     --period-end-s 0.2 --duration-s 1 >"$tmp/chirp.out" 2>"$tmp/chirp.err")
   check "chirp runs" 0 $?
   ls "$tmp"/logs/*.csv >/dev/null 2>&1
   check "without --log the run goes to logs/DATE_TIME.csv" 0 $?
 
-  "$ctl" -d sim -q send --x 10 --y -20 >"$tmp/send.txt" 2>"$tmp/send.err"
+  "$ctl" -d sim -q $GIMBAL_CTL_TEST_LINK send --x 10 --y -20 >"$tmp/send.txt" 2>"$tmp/send.err"
   check "send reaches the angles" 0 $?
   expect_text "send prints where the servos are" "$tmp/send.txt" "^x +(9\.|10\.).* y +-(19\.|20\.)"
 
   if command -v tmux >/dev/null; then
-    tmux new-session -d -s "gctl_$$" -x 110 -y 40 "'$ctl' -d sim monitor; echo EXITED \$?; sleep 5"
+    tmux new-session -d -s "gctl_$$" -x 110 -y 40 "'$ctl' -d sim $GIMBAL_CTL_TEST_LINK monitor; echo EXITED \$?; sleep 5"
     sleep 2.5
     tmux capture-pane -t "gctl_$$" -p >"$tmp/screen.txt"
     expect_text "monitor shows the link" "$tmp/screen.txt" "link up +[0-9]+ frames/s"
