@@ -50,7 +50,11 @@ void BM_ReferenceStreamOverPty(benchmark::State& state) {
       state.SkipWithError(port.error().what().c_str());
       return;
     }
-    auto session = Session::connect(std::move(*port));
+    // The bench measures timing and loss, not the watchdog: a shared machine may
+    // stall the process past the 100 ms default without the link being at fault.
+    SessionOptions sopt;
+    sopt.link_lost_ms = 2000;
+    auto session = Session::connect(std::move(*port), sopt);
     if (!session) {
       sim.stop();
       server.join();
@@ -85,10 +89,11 @@ void BM_ReferenceStreamOverPty(benchmark::State& state) {
     state.counters["frames_good"] = static_cast<double>(h.decoder.good);
     state.counters["frames_lost"] =
         static_cast<double>(h.decoder.dropped + h.decoder.corrupt + st.frames_dropped_tx_buffer);
+    // References the gimbal got, the safe stop's included (0.4 s = 100 more than ticks).
     state.counters["refs_received"] = static_cast<double>(st.references_received);
-    state.counters["refs_lost"] =
-        static_cast<double>(run.timing.ticks) - static_cast<double>(st.references_received) +
-        0.0 * static_cast<double>(run.timing.send_failures);
+    state.counters["send_failures"] = static_cast<double>(run.timing.send_failures);
+    state.counters["finished"] = run.reason == StopReason::finished ? 1 : 0;
+    if (run.reason != StopReason::finished) state.SetLabel(std::string(to_string(run.reason)) + ": " + run.message);
   }
 #else
   state.SkipWithError("built without the virtual gimbal");

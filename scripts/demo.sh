@@ -22,6 +22,8 @@ for _ in $(seq 50); do [[ -s $out/sim-device.txt ]] && break; sleep 0.1; done
 device="serial:$(head -1 "$out/sim-device.txt")@1000000"
 echo "virtual gimbal on $device" >&2
 
-"$bin/gimbal-ctl" --device "$device" --zero-file none run "$profile" \
+# The simulator is a process on this machine: give its link 500 ms before calling it
+# lost (the real gateway gets the default 100 ms), so a busy machine does not end the demo.
+"$bin/gimbal-ctl" --device "$device" --zero-file none --link-lost-ms 500 run "$profile" \
   --log "$out/run.csv" --matlab "$out/run.m" >/dev/null
 "$bin/imucal-fit" "$out/run.csv" -o "$out/calibration.json" --truth "$out/truth.json"
