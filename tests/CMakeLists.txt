@@ -2,12 +2,18 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Data shared beside the clone (e.g. ../shared/data/imu_tk-xsens): tests that need it
+# skip with a message when it is absent.
+set(GIMBALCAL_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
+    "Folder of shared reference recordings (too large for the repository)")
+
 add_library(gimbalcal_testsupport INTERFACE)
 target_include_directories(gimbalcal_testsupport INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(gimbalcal_testsupport INTERFACE
   GIMBALCAL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   GIMBALCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  GIMBALCAL_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  GIMBALCAL_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
+  GIMBALCAL_SHARED_DATA_DIR="${GIMBALCAL_SHARED_DATA_DIR}")
 
 function(gimbalcal_test_suite name dir label)
   file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*_test.cpp)
