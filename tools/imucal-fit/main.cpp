@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   std::vector<imucal_fit::Command> commands = {
       imucal_fit::add_fit_command(app),
       imucal_fit::add_static_command(app),
+      imucal_fit::add_mag_command(app),
   };
   if (argc > 1 && argv[1][0] != '-') {
     bool known = false;
