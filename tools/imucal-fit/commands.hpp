@@ -15,5 +15,6 @@ struct Command {
 Command add_fit_command(CLI::App& parent);
 Command add_static_command(CLI::App& parent);
 Command add_mag_command(CLI::App& parent);
+Command add_noise_command(CLI::App& parent);
 
 }  // namespace imucal_fit

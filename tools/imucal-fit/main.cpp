@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
       imucal_fit::add_fit_command(app),
       imucal_fit::add_static_command(app),
       imucal_fit::add_mag_command(app),
+      imucal_fit::add_noise_command(app),
   };
   if (argc > 1 && argv[1][0] != '-') {
     bool known = false;
