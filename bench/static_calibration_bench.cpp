@@ -39,8 +39,8 @@ void run(benchmark::State& state, imucal::StaticCalibrationOptions o) {
   }
   state.counters["poses"] = static_cast<double>(poses);
   // Speed-up over imu_tk's 0.5 s, from the mean time per iteration.
-  state.counters["x_vs_imu_tk"] = benchmark::Counter(kImuTkSeconds * static_cast<double>(state.iterations()),
-                                                     benchmark::Counter::kIsRate);
+  state.counters["x_vs_imu_tk"] =
+      benchmark::Counter(kImuTkSeconds * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 
 void BM_StaticCalibration(benchmark::State& state) { run(state, {}); }

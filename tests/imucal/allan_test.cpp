@@ -62,7 +62,8 @@ TEST(NoiseTerms, RecoversWhiteBiasInstabilityAndRandomWalkWithinTenPercent) {
   const double tau0 = 1 / kRateHz;
   EXPECT_LT(3 * std::pow(t.quantisation.value / tau0, 2), 0.03 * std::pow(truth.white, 2) / tau0);
   // The 95 % intervals hold the truth and are not absurdly wide.
-  for (const auto& [term, true_value] : {std::pair{t.white, truth.white}, {t.bias_instability, truth.bias_instability},
+  for (const auto& [term, true_value] : {std::pair{t.white, truth.white},
+                                         {t.bias_instability, truth.bias_instability},
                                          {t.random_walk, truth.random_walk}}) {
     EXPECT_LE(term.ci95_low, true_value);
     EXPECT_GE(term.ci95_high, true_value);

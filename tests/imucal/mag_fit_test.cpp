@@ -125,8 +125,8 @@ TEST(MagFit, HeadingOnAHeldOutRunWithinHalfADegree) {
 
   auto held = mag_run(99);
   held.schedule.clear();
-  const double moves[][2] = {{90, 0},  {0, 120}, {-70, 50}, {40, -110}, {0, 90},  {120, 0},  {-50, -60}, {80, 80},
-                             {0, -90}, {-90, 0}, {60, 140}, {-30, 45},  {0, 120}, {150, -40}, {-80, 0},  {20, -70}};
+  const double moves[][2] = {{90, 0},  {0, 120}, {-70, 50}, {40, -110}, {0, 90},  {120, 0},   {-50, -60}, {80, 80},
+                             {0, -90}, {-90, 0}, {60, 140}, {-30, 45},  {0, 120}, {150, -40}, {-80, 0},   {20, -70}};
   constexpr double kMoveS = 0.9, kHoldS = 1.5;
   for (const auto& m : moves) {
     held.schedule.push_back({kMoveS, m[0], m[1]});

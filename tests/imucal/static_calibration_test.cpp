@@ -21,8 +21,8 @@ constexpr std::size_t kXsensRows = 51175;
 // imu_tk's result on this recording (the data folder's README), in its own model
 // X' = T·K·(X − b), T upper unit-triangular for the accelerometer.
 constexpr double kImuTkGravity = 9.81744;
-constexpr double kImuTkAccelScale = 0.00241;   // (m/s²)/count, 3 significant digits
-constexpr double kImuTkGyroScale = 0.000209;   // (rad/s)/count
+constexpr double kImuTkAccelScale = 0.00241;  // (m/s²)/count, 3 significant digits
+constexpr double kImuTkGyroScale = 0.000209;  // (rad/s)/count
 const Eigen::Vector3d kImuTkAccelBias(33124, 33275, 32364);
 // Acceptance: scale within 0.5 % (the README's figures have 3 digits: ±0.2 %),
 // misalignment within 1 mrad of imu_tk's (T's off-diagonal; imu_tk's own spread).
@@ -114,8 +114,8 @@ TEST_F(XsensRecording, EstimatedGyroBiasAgreesWithTheRestMean) {
   // of ≈ 3 s with ≈ 9 mrad direction residuals resolve the bias to ≈ 0.5 mrad/s
   // (2.4 counts) each axis, 1σ; the bound is 4σ (the bias may also drift after the rest).
   EXPECT_LT((b_rest - b_est).cwiseAbs().maxCoeff(), 10.0) << (b_rest - b_est).transpose();
-  std::printf("gyro direction rms: rest bias %.3f mrad, estimated bias %.3f mrad\n",
-              1e3 * rest->summary.gyro_rms_rad, 1e3 * est->summary.gyro_rms_rad);
+  std::printf("gyro direction rms: rest bias %.3f mrad, estimated bias %.3f mrad\n", 1e3 * rest->summary.gyro_rms_rad,
+              1e3 * est->summary.gyro_rms_rad);
 }
 
 }  // namespace

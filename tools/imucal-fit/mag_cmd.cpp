@@ -88,14 +88,16 @@ Command add_mag_command(CLI::App& parent) {
   c->add_option("-o,--output", a->output, "Write the calibration JSON here ('-' for stdout)");
   c->add_option("--merge", a->merge, "Start from this calibration JSON (e.g. from `imucal-fit fit`) and add comp to it")
       ->check(CLI::ExistingFile);
-  c->add_option("--field-ut", a->field_ut, "Local field strength, uT (unit uT); without it the field is normalised to 1")
+  c->add_option("--field-ut", a->field_ut,
+                "Local field strength, uT (unit uT); without it the field is normalised to 1")
       ->check(CLI::PositiveNumber);
   c->add_option("--sensor", a->sensor, "Magnetometer in the log")->capture_default_str();
   c->add_flag("--left-handed", a->left_handed, "The magnetometer's axes are mirrored (det M < 0)");
   c->add_option("--rate-source", a->rate_source, "Reference from the encoder angles or the servos' rates")
       ->capture_default_str()
       ->check(CLI::IsMember({"encoder", "servo"}));
-  c->add_option("--trim-start-s", a->trim_start_s, "Ignore the first seconds of the run")->check(CLI::NonNegativeNumber);
+  c->add_option("--trim-start-s", a->trim_start_s, "Ignore the first seconds of the run")
+      ->check(CLI::NonNegativeNumber);
   c->add_option("--trim-end-s", a->trim_end_s, "Ignore the last seconds of the run")->check(CLI::NonNegativeNumber);
   c->add_option("--format", a->format, "What stdout gets: the report (text) or the calibration JSON")
       ->capture_default_str()

@@ -152,7 +152,8 @@ int run_noise(const Args& a) {
 
 Command add_noise_command(CLI::App& parent) {
   auto a = std::make_shared<Args>();
-  auto* c = parent.add_subcommand("noise", "Allan deviation and noise terms (N, B, K, Q) per axis of a static recording");
+  auto* c =
+      parent.add_subcommand("noise", "Allan deviation and noise terms (N, B, K, Q) per axis of a static recording");
   c->add_option("input", a->input, "A static run log (gimbal-log/1) or a table: t x y z [x y z]")
       ->required()
       ->check(CLI::ExistingFile);

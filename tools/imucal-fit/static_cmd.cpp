@@ -77,8 +77,9 @@ int run_static(const Args& a) {
     return cli::kUsage;
   }
   if (a.inputs.size() > 2 || (!a.columns.empty() && a.columns.size() != 4 && a.columns.size() != 7)) {
-    fmt::print(stderr, "imucal-fit static: give one table (or run log), or an accelerometer and a gyroscope file; "
-                       "--columns takes 4 or 7 indices\n");
+    fmt::print(stderr,
+               "imucal-fit static: give one table (or run log), or an accelerometer and a gyroscope file; "
+               "--columns takes 4 or 7 indices\n");
     return cli::kUsage;
   }
   auto series = load(a);
@@ -133,7 +134,8 @@ Command add_static_command(CLI::App& parent) {
   c->add_option("--time-scale-s", a->time_scale_s, "Seconds per unit of the time column (1e-9 for ns)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  c->add_option("--accel-sensor", a->accel_sensor, "Accelerometer key: run-log sensor and JSON name")->capture_default_str();
+  c->add_option("--accel-sensor", a->accel_sensor, "Accelerometer key: run-log sensor and JSON name")
+      ->capture_default_str();
   c->add_option("--gyro-sensor", a->gyro_sensor, "Gyroscope key: run-log sensor and JSON name")->capture_default_str();
   c->add_flag("--no-gyro", a->no_gyro, "Calibrate the accelerometer only");
   c->add_option("--gravity", a->gravity, "Local gravity, m/s^2")->capture_default_str()->check(CLI::PositiveNumber);
@@ -153,7 +155,8 @@ Command add_static_command(CLI::App& parent) {
   c->add_option("--gyro-bias", a->gyro_bias, "Gyro bias from the initial rest, or estimated")
       ->capture_default_str()
       ->check(CLI::IsMember({"initial-rest", "estimate"}));
-  c->add_option("--gyro-scale-guess", a->gyro_scale_guess, "Start of the gyro scale search, rad/s per count (0: from the data)")
+  c->add_option("--gyro-scale-guess", a->gyro_scale_guess,
+                "Start of the gyro scale search, rad/s per count (0: from the data)")
       ->check(CLI::NonNegativeNumber);
   c->add_option("--format", a->format, "What stdout gets: the report (text) or the calibration JSON")
       ->capture_default_str()

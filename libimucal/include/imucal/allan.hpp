@@ -41,8 +41,8 @@ struct AllanOptions {
 
 struct AllanCurve {
   std::vector<double> tau_s;
-  std::vector<double> adev;      // in the samples' unit
-  std::vector<double> rel_err;   // δ(τ), 1σ relative error of adev
+  std::vector<double> adev;     // in the samples' unit
+  std::vector<double> rel_err;  // δ(τ), 1σ relative error of adev
 };
 
 // `samples` at `rate_hz` (evenly spaced). Fewer than 8 samples: an empty curve.
@@ -74,8 +74,8 @@ struct AxisNoise {
 };
 
 struct NoiseCharacterisation {
-  std::string sensor;   // e.g. "gyr1"
-  std::string unit;     // unit of the samples ("rad/s", "m/s^2", "uT" or "counts")
+  std::string sensor;  // e.g. "gyr1"
+  std::string unit;    // unit of the samples ("rad/s", "m/s^2", "uT" or "counts")
   double rate_hz = 0, duration_s = 0;
   std::size_t samples = 0;
   std::array<AxisNoise, 3> axes;

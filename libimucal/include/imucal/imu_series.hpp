@@ -51,7 +51,6 @@ IMUCAL_EXPORT Result<ImuSeries> read_imu_tables(const std::filesystem::path& acc
 // From a run log (gimbal-log/1): `t` and the named sensors' raw columns. Rows with a
 // missing value, or repeating the previous imu_data_index, are skipped. `gyro` may be
 // empty (accelerometer only).
-IMUCAL_EXPORT Result<ImuSeries> imu_series_from_log(const RunLog& log, std::string_view accel,
-                                                    std::string_view gyro);
+IMUCAL_EXPORT Result<ImuSeries> imu_series_from_log(const RunLog& log, std::string_view accel, std::string_view gyro);
 
 }  // namespace imucal

@@ -48,10 +48,10 @@ struct MagFitOptions {
   std::string sensor = "comp";
   // |m_W|, µT; empty: the field is normalised to 1 and the result's unit is "normalised".
   std::optional<double> field_uT;
-  bool right_handed = true;           // sign gauge: det M > 0
-  ReferenceOptions reference;         // only the angles are used
+  bool right_handed = true;    // sign gauge: det M > 0
+  ReferenceOptions reference;  // only the angles are used
   bool drop_repeated_imu_samples = true;
-  bool exclude_saturated = true;      // HMC5883L: −4096 (overflow) or an axis at −2048/2047
+  bool exclude_saturated = true;  // HMC5883L: −4096 (overflow) or an axis at −2048/2047
   double trim_start_s = 0.0, trim_end_s = 0.0;
   std::function<void(std::string_view)> log;  // diagnostics; silent when empty
   IMUCAL_EXPORT std::string validate() const;
@@ -62,7 +62,7 @@ struct MagFitSummary {
   std::string message;
   std::vector<std::string> warnings;
   std::size_t samples = 0, saturated = 0, repeated = 0;
-  Eigen::Vector3d field_base = Eigen::Vector3d::Zero();         // m_W, in the result's unit
+  Eigen::Vector3d field_base = Eigen::Vector3d::Zero();  // m_W, in the result's unit
   Eigen::Vector3d field_base_stddev = Eigen::Vector3d::Zero();
   double field_dip_rad = 0;      // angle of m_W below W's x–y plane (positive: points down)
   double field_heading_rad = 0;  // atan2(m_W.y, m_W.x)

@@ -43,11 +43,11 @@
 namespace imucal {
 
 struct StaticDetectorOptions {
-  double window_s = 1.0;       // variance window (imu_tk: 101 samples at 100 Hz)
-  double init_rest_s = 50.0;   // the initial rest: threshold unit and gyro bias
+  double window_s = 1.0;      // variance window (imu_tk: 101 samples at 100 Hz)
+  double init_rest_s = 50.0;  // the initial rest: threshold unit and gyro bias
   // Threshold candidates as multiples of σ²_rest; the best accelerometer fit wins.
   std::vector<double> threshold_factors = {2, 3, 4, 5, 6, 7, 8, 9, 10};
-  double min_pose_s = 1.0;     // shorter static intervals are not poses
+  double min_pose_s = 1.0;  // shorter static intervals are not poses
   IMUCAL_EXPORT std::string validate() const;
 };
 
@@ -63,8 +63,8 @@ struct StaticInterval {
 IMUCAL_EXPORT std::vector<double> moving_variance_norm(const std::vector<Eigen::Vector3d>& samples,
                                                        std::size_t window_samples);
 // Runs of variance_norm < threshold at least `min_samples` long.
-IMUCAL_EXPORT std::vector<StaticInterval> static_intervals(const std::vector<double>& variance_norm,
-                                                           double threshold, std::size_t min_samples);
+IMUCAL_EXPORT std::vector<StaticInterval> static_intervals(const std::vector<double>& variance_norm, double threshold,
+                                                           std::size_t min_samples);
 
 enum class GyroBias {
   initial_rest,  // mean over the initial rest (imu_tk's default)
@@ -77,11 +77,11 @@ struct StaticCalibrationOptions {
   double gravity_m_s2 = 9.80665;  // local |g|
   StaticDetectorOptions detector;
   GyroBias gyro_bias = GyroBias::initial_rest;
-  std::size_t min_poses = 12;     // fewer detected poses: that threshold is not a candidate
+  std::size_t min_poses = 12;  // fewer detected poses: that threshold is not a candidate
   // 0: each pose contributes its mean (one residual); N > 0: its N central samples,
   // each its own residual (imu_tk's choice, 100); poses shorter than N are dropped.
   std::size_t samples_per_pose = 0;
-  bool fit_gyro = true;           // false, or no gyro in the series: accelerometer only
+  bool fit_gyro = true;  // false, or no gyro in the series: accelerometer only
   // Start of the gyro scale search, SI per count; 0: derived from the data.
   double gyro_scale_guess = 0.0;
   std::string accel_name = "acc1", gyro_name = "gyr1";  // sensor keys in the result
@@ -111,16 +111,16 @@ struct StaticCalibrationSummary {
   std::vector<std::string> warnings;
   std::size_t samples = 0;
   double rate_hz = 0;
-  double rest_variance_norm = 0;     // σ²_rest, (input unit)²
-  double threshold_factor = 0;       // the chosen k
-  std::vector<StaticPose> poses;     // at the chosen threshold
-  double accel_rms_m_s2 = 0;         // over the poses
+  double rest_variance_norm = 0;  // σ²_rest, (input unit)²
+  double threshold_factor = 0;    // the chosen k
+  std::vector<StaticPose> poses;  // at the chosen threshold
+  double accel_rms_m_s2 = 0;      // over the poses
   int accel_iterations = 0;
   bool gyro_fitted = false;
-  double gyro_rms_rad = 0;           // gravity-direction mismatch after integration, per segment
+  double gyro_rms_rad = 0;  // gravity-direction mismatch after integration, per segment
   int gyro_iterations = 0;
   std::size_t gyro_segments = 0;
-  Calibration calibration;           // copy of the result, for the texts
+  Calibration calibration;  // copy of the result, for the texts
 
   bool usable() const noexcept { return termination == Termination::converged; }
   IMUCAL_EXPORT std::string brief() const;

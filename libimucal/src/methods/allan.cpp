@@ -1,9 +1,9 @@
 // Overlapping Allan deviation and the IEEE 952 noise terms (allan.hpp).
 
+#include <fmt/format.h>
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
-#include <fmt/format.h>
 #include <imucal/allan.hpp>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -14,7 +14,7 @@ namespace imucal {
 namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kFlickerFactor = 2.0 * 0.69314718055994531 / kPi;  // 2 ln2/π: σ² floor per B²
-constexpr int kTerms = 4;                                            // Q, N, B, K
+constexpr int kTerms = 4;                                           // Q, N, B, K
 }  // namespace
 
 std::string AllanOptions::validate() const {
@@ -68,10 +68,14 @@ namespace {
 
 double basis(int term, double tau) {
   switch (term) {
-    case 0: return 3.0 / (tau * tau);
-    case 1: return 1.0 / tau;
-    case 2: return kFlickerFactor;
-    default: return tau / 3.0;
+    case 0:
+      return 3.0 / (tau * tau);
+    case 1:
+      return 1.0 / tau;
+    case 2:
+      return kFlickerFactor;
+    default:
+      return tau / 3.0;
   }
 }
 
@@ -216,8 +220,8 @@ std::string NoiseCharacterisation::json(bool with_curves) const {
 }
 
 std::string NoiseCharacterisation::brief() const {
-  std::string s = fmt::format("noise {}: {} samples, {:.0f} s at {:.1f} Hz ({})", sensor, samples, duration_s, rate_hz,
-                              unit);
+  std::string s =
+      fmt::format("noise {}: {} samples, {:.0f} s at {:.1f} Hz ({})", sensor, samples, duration_s, rate_hz, unit);
   const char names[3] = {'x', 'y', 'z'};
   for (int a = 0; a < 3; ++a) {
     const auto& t = axes[a].terms;

@@ -82,8 +82,8 @@ Result<Table> parse_table(std::string_view text, std::string_view name) {
         first_content = false;
         continue;
       }
-      return fail(Errc::parse_error, "field " + std::to_string(bad + 1) + ": expected a number",
-                  std::string(name), line_no);
+      return fail(Errc::parse_error, "field " + std::to_string(bad + 1) + ": expected a number", std::string(name),
+                  line_no);
     }
     first_content = false;
     if (fields.empty()) continue;
@@ -148,9 +148,9 @@ Result<ImuSeries> read_imu_tables(const std::filesystem::path& accel_path, const
   auto gyr = read_imu_table(gyro_path, acc_cols);
   if (!gyr) return std::unexpected(gyr.error());
   if (gyr->size() != acc->size())
-    return fail(Errc::invalid_data, "the accelerometer and gyroscope files have different lengths (" +
-                                        std::to_string(acc->size()) + " and " + std::to_string(gyr->size()) +
-                                        " rows)",
+    return fail(Errc::invalid_data,
+                "the accelerometer and gyroscope files have different lengths (" + std::to_string(acc->size()) +
+                    " and " + std::to_string(gyr->size()) + " rows)",
                 gyro_path.string());
   const double tol_s = 0.25 / std::max(acc->rate_hz(), 1e-9);
   for (std::size_t i = 0; i < acc->size(); ++i)

@@ -15,11 +15,11 @@ using ResidualFunction = std::function<bool(const Eigen::VectorXd& x, Eigen::Vec
 
 struct LmResult {
   Eigen::VectorXd x;
-  double cost = 0;          // ½·|r|²
+  double cost = 0;  // ½·|r|²
   int iterations = 0;
   bool converged = false;
-  bool failed = false;      // the start point was not admissible
-  Eigen::MatrixXd JtJ;      // at the solution, for covariances
+  bool failed = false;  // the start point was not admissible
+  Eigen::MatrixXd JtJ;  // at the solution, for covariances
   std::size_t residuals = 0;
 };
 

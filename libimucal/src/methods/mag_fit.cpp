@@ -1,10 +1,10 @@
 // Magnetometer on the gimbal, closed form (mag_fit.hpp).
 
+#include <fmt/format.h>
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <cmath>
-#include <fmt/format.h>
 #include <imucal/kinematics.hpp>
 #include <imucal/mag_fit.hpp>
 #include <imucal/sensors.hpp>
@@ -197,8 +197,7 @@ Result<MagFitResult> fit_magnetometer(const RunLog& log, const MagFitOptions& o)
   if (!r) return r;
   r->summary.saturated = saturated;
   r->summary.repeated = repeated;
-  if (saturated > 0)
-    r->summary.warnings.push_back(fmt::format("{} saturated magnetometer samples dropped", saturated));
+  if (saturated > 0) r->summary.warnings.push_back(fmt::format("{} saturated magnetometer samples dropped", saturated));
   return r;
 }
 
@@ -218,12 +217,12 @@ std::string MagFitSummary::full() const {
     s += fmt::format("  M[{}] = {:14.7e} {:14.7e} {:14.7e}   b = {:10.4f}\n", i, c.map.M(i, 0), c.map.M(i, 1),
                      c.map.M(i, 2), c.map.b[i]);
   const AffineDecomposition d = decompose(c.map.M);
-  s += fmt::format("  scale {:.6g} {:.6g} {:.6g} {}/count; non-orthogonality {:.3f} {:.3f} {:.3f} mrad; "
-                   "mounting (Euler xyz) {:.3f} {:.3f} {:.3f} deg\n",
-                   d.scale[0], d.scale[1], d.scale[2], unit, d.nonorthogonality_rad[0] * 1e3,
-                   d.nonorthogonality_rad[1] * 1e3, d.nonorthogonality_rad[2] * 1e3,
-                   d.mount_euler_xyz_rad[0] * kRadToDeg, d.mount_euler_xyz_rad[1] * kRadToDeg,
-                   d.mount_euler_xyz_rad[2] * kRadToDeg);
+  s += fmt::format(
+      "  scale {:.6g} {:.6g} {:.6g} {}/count; non-orthogonality {:.3f} {:.3f} {:.3f} mrad; "
+      "mounting (Euler xyz) {:.3f} {:.3f} {:.3f} deg\n",
+      d.scale[0], d.scale[1], d.scale[2], unit, d.nonorthogonality_rad[0] * 1e3, d.nonorthogonality_rad[1] * 1e3,
+      d.nonorthogonality_rad[2] * 1e3, d.mount_euler_xyz_rad[0] * kRadToDeg, d.mount_euler_xyz_rad[1] * kRadToDeg,
+      d.mount_euler_xyz_rad[2] * kRadToDeg);
   s += fmt::format("  field stddev ({:.2g}, {:.2g}, {:.2g}) {}; observability {:.3f}\n", field_base_stddev.x(),
                    field_base_stddev.y(), field_base_stddev.z(), unit, observability);
   s += fmt::format("  residual rms per axis {:.4g} {:.4g} {:.4g} {}\n", c.residual.rms.x(), c.residual.rms.y(),

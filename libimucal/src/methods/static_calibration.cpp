@@ -1,10 +1,10 @@
 // Multi-position calibration without a gimbal (static_calibration.hpp).
 
+#include <fmt/format.h>
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
-#include <fmt/format.h>
 #include <imucal/static_calibration.hpp>
 #include <nlohmann/json.hpp>
 
@@ -15,8 +15,10 @@ namespace imucal {
 
 std::string_view to_string(GyroBias b) noexcept {
   switch (b) {
-    case GyroBias::initial_rest: return "initial-rest";
-    case GyroBias::estimate: return "estimate";
+    case GyroBias::initial_rest:
+      return "initial-rest";
+    case GyroBias::estimate:
+      return "estimate";
   }
   return "?";
 }
@@ -239,9 +241,9 @@ struct GyroProblem {
   }
 
   // R_p for one segment; with J, also the 3×n Jacobian G of its right perturbation.
-  Eigen::Matrix3d integrate(const Segment& s, const Eigen::Matrix3d& M, const Eigen::Vector3d& o,
-                            Eigen::MatrixXd* G, std::vector<Eigen::Matrix3d>& steps,
-                            std::vector<Eigen::Vector3d>& mid, std::vector<double>& dt) const {
+  Eigen::Matrix3d integrate(const Segment& s, const Eigen::Matrix3d& M, const Eigen::Vector3d& o, Eigen::MatrixXd* G,
+                            std::vector<Eigen::Matrix3d>& steps, std::vector<Eigen::Vector3d>& mid,
+                            std::vector<double>& dt) const {
     const std::size_t n = s.last - s.first;
     steps.resize(n);
     mid.resize(n);
@@ -361,10 +363,11 @@ Result<StaticCalibrationResult> calibrate_static(const ImuSeries& series, const 
   const double t0 = series.t_s.front();
   const double rest_end = t0 + o.detector.init_rest_s;
   if (series.t_s.back() <= rest_end)
-    return fail(Errc::invalid_data, fmt::format("the recording ({:.1f} s) is not longer than the initial rest ({:.1f} s)",
-                                                series.t_s.back() - t0, o.detector.init_rest_s));
-  const auto rest_n = static_cast<std::size_t>(
-      std::lower_bound(series.t_s.begin(), series.t_s.end(), rest_end) - series.t_s.begin());
+    return fail(Errc::invalid_data,
+                fmt::format("the recording ({:.1f} s) is not longer than the initial rest ({:.1f} s)",
+                            series.t_s.back() - t0, o.detector.init_rest_s));
+  const auto rest_n =
+      static_cast<std::size_t>(std::lower_bound(series.t_s.begin(), series.t_s.end(), rest_end) - series.t_s.begin());
 
   // σ²_rest: the variance norm over the whole initial rest.
   {
@@ -575,10 +578,10 @@ Result<StaticCalibrationResult> calibrate_static(const ImuSeries& series, const 
 }
 
 std::string StaticCalibrationSummary::brief() const {
-  std::string s = fmt::format("static calibration: {} ({} samples at {:.1f} Hz, {} poses at threshold {}·σ²_rest); "
-                              "accel rms {:.4g} m/s^2",
-                              to_string(termination), samples, rate_hz, poses.size(), threshold_factor,
-                              accel_rms_m_s2);
+  std::string s = fmt::format(
+      "static calibration: {} ({} samples at {:.1f} Hz, {} poses at threshold {}·σ²_rest); "
+      "accel rms {:.4g} m/s^2",
+      to_string(termination), samples, rate_hz, poses.size(), threshold_factor, accel_rms_m_s2);
   if (gyro_fitted) s += fmt::format("; gyro {} segments, direction rms {:.3g} mrad", gyro_segments, gyro_rms_rad * 1e3);
   if (!usable() && !message.empty()) s += ": " + message;
   return s;
@@ -594,9 +597,10 @@ std::string StaticCalibrationSummary::full() const {
                        c.map.M(i, 2), c.map.b[i]);
     s += fmt::format("  as T·K·(raw − bias): scale {:.7e} {:.7e} {:.7e}; bias {:.2f} {:.2f} {:.2f} counts\n",
                      f.scale[0], f.scale[1], f.scale[2], f.bias_counts[0], f.bias_counts[1], f.bias_counts[2]);
-    s += fmt::format("  misalignment T (mrad off-diagonal): [{:.3f} {:.3f} {:.3f}; {:.3f} {:.3f} {:.3f}; {:.3f} {:.3f} {:.3f}]\n",
-                     1e3 * f.T(0, 0) - 1e3, 1e3 * f.T(0, 1), 1e3 * f.T(0, 2), 1e3 * f.T(1, 0), 1e3 * f.T(1, 1) - 1e3,
-                     1e3 * f.T(1, 2), 1e3 * f.T(2, 0), 1e3 * f.T(2, 1), 1e3 * f.T(2, 2) - 1e3);
+    s += fmt::format(
+        "  misalignment T (mrad off-diagonal): [{:.3f} {:.3f} {:.3f}; {:.3f} {:.3f} {:.3f}; {:.3f} {:.3f} {:.3f}]\n",
+        1e3 * f.T(0, 0) - 1e3, 1e3 * f.T(0, 1), 1e3 * f.T(0, 2), 1e3 * f.T(1, 0), 1e3 * f.T(1, 1) - 1e3,
+        1e3 * f.T(1, 2), 1e3 * f.T(2, 0), 1e3 * f.T(2, 1), 1e3 * f.T(2, 2) - 1e3);
   }
   s += "\npose  first_sample  samples  |g| residual (m/s^2)\n";
   for (std::size_t p = 0; p < poses.size(); ++p)
