@@ -15,5 +15,8 @@ struct Command {
 Command add_fit_command(CLI::App& parent);
 Command add_validate_command(CLI::App& parent);
 Command add_apply_command(CLI::App& parent);
+Command add_static_command(CLI::App& parent);
+Command add_mag_command(CLI::App& parent);
+Command add_noise_command(CLI::App& parent);
 
 }  // namespace imucal_fit
