@@ -151,7 +151,7 @@ TEST(FitEngine, BestKeepsAffineForCrossAxisSensorsAndSeedForOrthogonalOnes) {
 
 // A few glitches (corrupted frames) pull least squares; Huber and Cauchy ignore them.
 TEST(FitEngine, RobustLossResistsInjectedOutliers) {
-  SyntheticOptions o = options(15);
+  SyntheticOptions o = options(15, 30.0);
   const SyntheticRun clean = generate_synthetic_run(o);
   o.glitch_prob = 0.004;
   const SyntheticRun dirty = generate_synthetic_run(o);
