@@ -4,7 +4,9 @@
 #include <fmt/format.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <imucal/calibration.hpp>
+#include <imucal/encoder_lut.hpp>
 #include <imucal/fit.hpp>
 #include <imucal/run_log.hpp>
 #include <algorithm>
@@ -24,6 +26,7 @@ struct Args {
   std::vector<std::string> logs;
   std::string output;
   std::string truth;
+  std::string encoder_lut_x, encoder_lut_y;
   std::vector<std::string> sensors;
   std::string rate_source = "encoder";
   std::string format = "text";
@@ -54,6 +57,18 @@ int run_fit(const Args& a) {
   o.compute_stddev = !a.no_stddev;
   o.reference.rate_source = *imucal::parse_rate_source(a.rate_source);
   if (a.verbose) o.log = [](std::string_view s) { fmt::print(stderr, "imucal-fit: {}\n", s); };
+  for (auto [path, lut] : {std::pair{&a.encoder_lut_x, &o.reference.encoder_lut_x},
+                           std::pair{&a.encoder_lut_y, &o.reference.encoder_lut_y}}) {
+    if (path->empty()) continue;
+    // The C header imucal-encoder writes for the firmware, or its CSV table.
+    auto table = std::filesystem::path(*path).extension() == ".h" ? imucal::read_lut_c_header(*path)
+                                                                  : imucal::read_lut_csv(*path);
+    if (!table) {
+      fmt::print(stderr, "imucal-fit: {}\n", table.error().what());
+      return cli::kRuntimeFailure;
+    }
+    *lut = std::make_shared<imucal::EncoderLut>(std::move(*table));
+  }
   if (const auto err = o.validate(); !err.empty()) {
     fmt::print(stderr, "imucal-fit: {}\n", err);
     return cli::kUsage;
@@ -160,6 +175,12 @@ Command add_fit_command(CLI::App& parent) {
       ->check(CLI::IsMember({"encoder", "servo"}));
   fit->add_option("--trim-start-s", a->trim_start_s, "Ignore the first seconds of the run")->check(CLI::NonNegativeNumber);
   fit->add_option("--trim-end-s", a->trim_end_s, "Ignore the last seconds of the run")->check(CLI::NonNegativeNumber);
+  fit->add_option("--encoder-lut-x", a->encoder_lut_x,
+                  "Encoder table of servo X (imucal-encoder's CSV, or its .h): correct x_angle_meas first. "
+                  "Only for logs recorded without the table in the servo firmware")
+      ->check(CLI::ExistingFile);
+  fit->add_option("--encoder-lut-y", a->encoder_lut_y, "Encoder table of servo Y, as --encoder-lut-x")
+      ->check(CLI::ExistingFile);
   fit->add_option("--truth", a->truth, "A calibration JSON with the true parameters (simulator): print the errors")
       ->check(CLI::ExistingFile);
   fit->add_option("--format", a->format, "What stdout gets: the parameter table (text) or the calibration JSON")

@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   std::string out, truth_out, matlab;
   double duration_s = 90, encoder_error_deg = 0.15, time_offset_ms = 0, rate_hz = 250;
   std::vector<double> tilt_mrad = {1.5, -0.8};
+  std::vector<double> constant_rate_deg_s;
   std::uint64_t seed = 1, truth_seed = 0;
   bool no_mag = false;
   app.add_option("-o,--output", out, "Run log to write (gimbal-log/1 CSV)")->required();
@@ -25,6 +26,11 @@ int main(int argc, char** argv) {
   app.add_option("--duration-s", duration_s, "Length of the multi-rate profile, s")
       ->capture_default_str()
       ->check(CLI::Range(10.0, 7200.0));
+  app.add_option("--constant-rate-deg-s", constant_rate_deg_s,
+                 "Instead of the multi-rate profile, turn both axes at these rates (X,Y) for the whole run: "
+                 "the encoder-table recording of imucal-encoder")
+      ->expected(2)
+      ->delimiter(',');
   app.add_option("--rate-hz", rate_hz, "Sample rate, Hz")->capture_default_str()->check(CLI::Range(10.0, 2000.0));
   app.add_option("--encoder-error-deg", encoder_error_deg, "Once-per-revolution encoder error amplitude, deg")
       ->capture_default_str()
@@ -47,7 +53,9 @@ int main(int argc, char** argv) {
   imucal::SyntheticOptions o;
   o.seed = seed;
   o.rate_hz = rate_hz;
-  o.schedule = imucal::multi_rate_schedule(duration_s);
+  o.schedule = constant_rate_deg_s.size() == 2
+                   ? std::vector<imucal::RateSegment>{{duration_s, constant_rate_deg_s[0], constant_rate_deg_s[1]}}
+                   : imucal::multi_rate_schedule(duration_s);
   o.sensors = imucal::default_imu_truth(truth_seed ? truth_seed : seed);
   if (no_mag) o.sensors.erase("comp");
   o.encoder_x = imucal::realistic_encoder(encoder_error_deg, 0.3);
