@@ -6,6 +6,11 @@ function(gimbalcal_target_defaults target)
   endif()
   if(GIMBALCAL_SANITIZE)
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+    # GCC 12 reports false maybe-uninitialized warnings inside Eigen's products
+    # when instrumented; the uninstrumented -Werror build keeps the check.
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+      target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized)
+    endif()
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
   endif()
   if(GIMBALCAL_BUILD_FUZZERS)
