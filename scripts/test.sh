@@ -1,15 +1,16 @@
 #!/usr/bin/env bash
 # Installs what is missing, builds with warnings as errors, runs every test;
 # then builds again with AddressSanitizer + UBSan and runs the tests there too.
-# Finally runs each libFuzzer target for a bounded time (about a minute in all).
-# Usage: scripts/test.sh [--no-sanitize] [--no-fuzz]
+# With --fuzz, finally runs each libFuzzer target for a bounded time (clang-16 build;
+# not yet part of CI: its full build has not been verified on a clean machine).
+# Usage: scripts/test.sh [--no-sanitize] [--fuzz]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-sanitize=1 fuzz=1
+sanitize=1 fuzz=0
 for a in "$@"; do
   case $a in
     --no-sanitize) sanitize=0 ;;
-    --no-fuzz) fuzz=0 ;;
+    --fuzz) fuzz=1 ;;
     *) echo "test.sh: unknown option $a" >&2; exit 2 ;;
   esac
 done
