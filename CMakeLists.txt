@@ -2,6 +2,12 @@ cmake_minimum_required(VERSION 3.25)
 project(GimbalCal VERSION 0.1.0 LANGUAGES CXX
         DESCRIPTION "Calibrate IMUs on a 2-axis motorised gimbal, and drive the gimbal")
 
+# A compiler cache speeds up rebuilds where one is installed; the build never needs it.
+find_program(GIMBALCAL_CCACHE ccache)
+if(GIMBALCAL_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${GIMBALCAL_CCACHE}")
+endif()
+
 # Vendored with add_subdirectory(): build only the libraries by default.
 if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
   set(_gimbalcal_top ON)
