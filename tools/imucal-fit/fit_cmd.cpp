@@ -8,6 +8,7 @@
 #include <imucal/calibration.hpp>
 #include <imucal/encoder_lut.hpp>
 #include <imucal/fit.hpp>
+#include <imucal/mag_fit.hpp>
 #include <imucal/run_log.hpp>
 #include <algorithm>
 #include <cmath>
@@ -27,6 +28,9 @@ struct Args {
   std::string output;
   std::string truth;
   std::string encoder_lut_x, encoder_lut_y;
+  int encoder_harmonics = 0;
+  std::string encoder_lut_out_x, encoder_lut_out_y;
+  double field_ut = 0;
   std::vector<std::string> sensors;
   std::string rate_source = "encoder";
   std::string format = "text";
@@ -56,6 +60,12 @@ int run_fit(const Args& a) {
   o.settle_s = a.settle_ms * 1e-3;
   o.compute_stddev = !a.no_stddev;
   o.reference.rate_source = *imucal::parse_rate_source(a.rate_source);
+  o.encoder_harmonics = a.encoder_harmonics;
+  if (a.field_ut > 0) o.field_uT = a.field_ut;
+  if ((!a.encoder_lut_out_x.empty() || !a.encoder_lut_out_y.empty()) && a.encoder_harmonics == 0) {
+    fmt::print(stderr, "imucal-fit: --encoder-lut-out-x/-y need --encoder-harmonics K\n");
+    return cli::kUsage;
+  }
   if (a.verbose) o.log = [](std::string_view s) { fmt::print(stderr, "imucal-fit: {}\n", s); };
   for (auto [path, lut] : {std::pair{&a.encoder_lut_x, &o.reference.encoder_lut_x},
                            std::pair{&a.encoder_lut_y, &o.reference.encoder_lut_y}}) {
@@ -113,11 +123,35 @@ int run_fit(const Args& a) {
       fmt::print(stderr, "imucal-fit: wrote {}\n", a.output);
     }
   }
+  for (auto [path, axis] : {std::pair{&a.encoder_lut_out_x, 'x'}, std::pair{&a.encoder_lut_out_y, 'y'}}) {
+    if (path->empty()) continue;
+    const auto it = std::find_if(summary.encoder.begin(), summary.encoder.end(),
+                                 [axis](const auto& r) { return r.axis == axis; });
+    if (it == summary.encoder.end() || !it->lut) {
+      fmt::print(stderr, "imucal-fit: encoder {} was not self-calibrated (see the warnings); {} not written\n", axis,
+                 *path);
+      return cli::kFitNotUsable;
+    }
+    imucal::EncoderLut lut = *it->lut;
+    auto prov = lut.provenance();
+    prov.source_run = std::filesystem::path(a.logs.front()).filename().string();
+    lut.set_provenance(prov);
+    imucal::LutHeaderOptions ho;
+    ho.symbol = fmt::format("encoder_lut_{}", axis);
+    auto w = std::filesystem::path(*path).extension() == ".h" ? imucal::write_lut_c_header(*path, lut, ho)
+                                                              : imucal::write_lut_csv(*path, lut);
+    if (!w) {
+      fmt::print(stderr, "imucal-fit: {}\n", w.error().what());
+      return cli::kRuntimeFailure;
+    }
+    if (!a.quiet) fmt::print(stderr, "imucal-fit: wrote {}\n", *path);
+  }
   if (a.format == "json") {
     if (a.output != "-") std::fputs(imucal::format_calibration(result->calibration).c_str(), stdout);
   } else {
     if (!summary.comparison.empty()) std::fputs((imucal::model_comparison_table(summary) + "\n").c_str(), stdout);
     std::fputs(imucal::fit_table(summary).c_str(), stdout);
+    if (summary.magnetometer) std::fputs(("\n" + summary.magnetometer->full()).c_str(), stdout);
   }
   if (!a.truth.empty()) {
     auto truth = imucal::read_calibration(a.truth);
@@ -181,6 +215,18 @@ Command add_fit_command(CLI::App& parent) {
       ->check(CLI::ExistingFile);
   fit->add_option("--encoder-lut-y", a->encoder_lut_y, "Encoder table of servo Y, as --encoder-lut-x")
       ->check(CLI::ExistingFile);
+  fit->add_option("--encoder-harmonics", a->encoder_harmonics,
+                  "Self-calibrate the encoders: fit harmonics 1..K of each encoder's periodic error with the "
+                  "sensors (0: off; 3 covers a misaligned magnet)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 16));
+  fit->add_option("--encoder-lut-out-x", a->encoder_lut_out_x,
+                  "With --encoder-harmonics: write servo X's table (CSV, or the firmware header for a .h name)");
+  fit->add_option("--encoder-lut-out-y", a->encoder_lut_out_y, "The same for servo Y");
+  fit->add_option("--field-ut", a->field_ut,
+                  "Magnetometer (comp, fitted when the log has it): local field strength, uT; without it the "
+                  "field is normalised to 1")
+      ->check(CLI::PositiveNumber);
   fit->add_option("--truth", a->truth, "A calibration JSON with the true parameters (simulator): print the errors")
       ->check(CLI::ExistingFile);
   fit->add_option("--format", a->format, "What stdout gets: the parameter table (text) or the calibration JSON")
@@ -194,7 +240,9 @@ Command add_fit_command(CLI::App& parent) {
       "  imucal-fit run.csv --sensors gyr1,acc1 --gravity 9.8086 -o cal.json\n"
       "  imucal-fit slow.csv fast.csv --model best --loss huber -o cal.json\n"
       "  imucal-fit run.csv --trim 2,1 --settle-ms 200 --tau-bound-ms 50\n"
-      "  imucal-fit run.csv --truth truth.json      # simulator runs: errors against the truth\n\n" +
+      "  imucal-fit run.csv --truth truth.json      # simulator runs: errors against the truth\n"
+      "  imucal-fit run.csv --encoder-harmonics 3 --encoder-lut-out-x lut-x.csv --encoder-lut-out-y lut-y.h\n"
+      "  imucal-fit run.csv --field-ut 48.9 -o cal.json   # gyros, accelerometers and comp in one file\n\n" +
       cli::exit_codes_help(true, false));
 
   return {fit, [a] { return run_fit(*a); }};

@@ -24,6 +24,7 @@
 #include <cstddef>
 #include <functional>
 #include <map>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -80,6 +81,19 @@ struct FitOptions {
   // differentiator window (0.1 s) so the correlated reference noise stays inside a block.
   double correlation_block_s = 0.5;
   int max_iterations = 40;
+  // Encoder self-calibration: harmonics 1..K of each encoder's periodic error (in the
+  // reading, after reference.encoder_lut_x/y if given) as fit parameters, so a run
+  // recorded with an uncompensated encoder still gives accurate sensor parameters.
+  // 0: off. An axis that does not turn through every 10° of its revolution is left
+  // out (warning). Needs reference.rate_source = encoder. calibration-model.md.
+  int encoder_harmonics = 0;
+  // Magnetometer (comp, when the log has it and `sensors` is empty or lists it): fitted
+  // after the motion fit by fit_magnetometer() (mag_fit.hpp) on the fitted reference —
+  // angles at t + τ, encoder self-calibration applied. field_uT: |m_W| (unit uT);
+  // empty: normalised to 1.
+  bool fit_magnetometer = true;
+  std::optional<double> field_uT;
+  bool mag_right_handed = true;
   std::function<void(std::string_view)> log;  // diagnostics; silent when empty
 
   IMUCAL_EXPORT std::string validate() const;  // empty when valid
@@ -118,6 +132,20 @@ struct ModelScore {
   bool chosen = false;
 };
 
+// Encoder self-calibration: one encoder's fitted periodic error in the reading φ,
+// e(φ) = Σ_k cos_deg·cos kφ + sin_deg·sin kφ (sign of encoder_lut.hpp: corrected =
+// reading − e), with 1σ.
+struct EncoderAxisReport {
+  char axis = 'x';                          // 'x': servo X (outer), 'y': servo Y (inner)
+  std::vector<HarmonicEstimate> harmonics;  // orders 1 … K
+  std::vector<double> cos_stddev_deg, sin_stddev_deg, amplitude_stddev_deg;
+  double coverage = 0;                      // share of 10° bins of the reading visited
+  // The table for this encoder: the one the reference applied (if any) plus the fit.
+  std::shared_ptr<const EncoderLut> lut;
+};
+
+struct MagFitSummary;  // mag_fit.hpp
+
 struct FitSummary {
   Termination termination = Termination::invalid_input;
   std::string message;
@@ -137,6 +165,10 @@ struct FitSummary {
   Eigen::Vector2d base_tilt_stddev_rad = Eigen::Vector2d::Zero();
   std::map<std::string, SensorReport> sensors;
   std::vector<ModelScore> comparison;  // FitModel::best only
+  std::vector<EncoderAxisReport> encoder;  // FitOptions::encoder_harmonics > 0, self-calibrated axes
+  // The magnetometer's fit when comp was calibrated (include mag_fit.hpp to read it);
+  // its result is calibration.sensors["comp"].
+  std::shared_ptr<const MagFitSummary> magnetometer;
   Calibration calibration;             // a copy of the result, for the texts
 
   bool usable() const noexcept { return termination == Termination::converged; }
@@ -166,6 +198,9 @@ IMUCAL_EXPORT std::string calibration_table(const Calibration& c);
 // and mounting (deg), offset, lever arm (mm), τ (ms), tilt (mrad); unidentified
 // parameters are printed as such, not as numbers.
 IMUCAL_EXPORT std::string fit_table(const FitSummary& s);
+// Encoder self-calibration: per axis and harmonic, amplitude, phase and cos/sin
+// terms with ±1σ (deg); empty when it was off.
+IMUCAL_EXPORT std::string encoder_harmonics_table(const FitSummary& s);
 // FitModel::best: one row per sensor and model.
 IMUCAL_EXPORT std::string model_comparison_table(const FitSummary& s);
 // Errors of `estimate` against `truth` per sensor: scale (ppm), misalignment (mrad),

@@ -8,8 +8,10 @@
 
 #include <imucal/fit.hpp>
 #include <imucal/kinematics.hpp>
+#include <imucal/mag_fit.hpp>
 
 #include "engine.hpp"
+#include "mag_in_fit.hpp"
 
 namespace imucal {
 
@@ -61,7 +63,8 @@ void add_unique(std::vector<std::string>& v, const std::string& s) {
   if (std::find(v.begin(), v.end(), s) == v.end()) v.push_back(s);
 }
 
-FitResult build_result(const RunOutput& ro, const FitOptions& o, FitSummary base) {
+FitResult build_result(const RunOutput& ro, const FitOptions& o, FitSummary base,
+                       const detail::EncoderSelfCal* selfcal) {
   FitResult res;
   FitSummary& sum = res.summary;
   sum = std::move(base);
@@ -267,6 +270,7 @@ FitResult build_result(const RunOutput& ro, const FitOptions& o, FitSummary base
                                                 static_cast<Eigen::Index>(sum.time_offset_stddev_s.size())))
               .dump();
   }
+  if (selfcal) detail::report_encoder_selfcal(ro, *selfcal, o, sum, cal);
   sum.calibration = cal;
   return res;
 }
@@ -330,12 +334,15 @@ Result<FitResult> fit_calibration(std::span<const RunLog> logs, const FitOptions
   if (base.index_jumps)
     base.warnings.push_back(fmt::format("imu_data_index jumped {} times: IMU samples were lost", base.index_jumps));
 
+  std::shared_ptr<detail::EncoderSelfCal> selfcal;
+  if (o.encoder_harmonics > 0) selfcal = detail::make_encoder_selfcal(logs, samples, o, base.warnings);
   detail::Engine engine(std::move(samples), *specs, o);
+  engine.set_encoder_selfcal(selfcal);
   const std::size_t ns = specs->size();
   FitResult result;
   if (o.model != FitModel::best) {
     const RunOutput ro = engine.run(std::vector<FitModel>(ns, o.model));
-    result = build_result(ro, o, base);
+    result = build_result(ro, o, base, selfcal.get());
   } else {
     // Every model; per sensor the lowest BIC = n·ln(cost/n) + k·ln(n). The plain lowest
     // residual would always pick affine, which contains both seed models.
@@ -370,10 +377,12 @@ Result<FitResult> fit_calibration(std::span<const RunLog> logs, const FitOptions
       if (all) same = r;
     }
     const RunOutput ro = same < 3 ? std::move(runs[same]) : engine.run(chosen);
-    result = build_result(ro, o, base);
+    result = build_result(ro, o, base, selfcal.get());
     result.summary.comparison = std::move(scores);
   }
   result.summary.model = o.model;
+  if (detail::wants_magnetometer(logs[0], o))
+    if (auto m = detail::fit_magnetometer_on_motion(logs, engine, o, result); !m) return std::unexpected(m.error());
   if (o.log)
     for (const auto& w : result.summary.warnings) o.log(w);
   return result;
@@ -400,7 +409,9 @@ std::string FitSummary::full() const {
   std::string s = brief() + "\n";
   for (const auto& w : warnings) s += "warning: " + w + "\n";
   if (!comparison.empty()) s += model_comparison_table(*this) + "\n";
-  return s + fit_table(*this);
+  s += fit_table(*this);
+  if (magnetometer) s += "\n" + magnetometer->full();
+  return s;
 }
 
 }  // namespace imucal

@@ -10,11 +10,13 @@
 // corrections) go into the tail beside tilt and τ: a column per residual row.
 
 #include <Eigen/Core>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <imucal/fit.hpp>
 
+#include "encoder_selfcal.hpp"
 #include "normal_equations.hpp"
 #include "samples.hpp"
 
@@ -44,12 +46,14 @@ struct Layout {
   int tail_x0 = 0, tail_t0 = 0;
   int tilt = -1;         // x index of the tilt increment, -1 when not fitted
   std::vector<int> tau;  // x index of each log's τ increment, -1 when fixed
+  int encoder = -1, encoder_n = 0;  // x index and count of the encoder-harmonic increments
   int P = 0, T = 0;      // sizes of x and θ
 };
 
 struct State {
   Eigen::Vector2d tilt = Eigen::Vector2d::Zero();
   std::vector<double> tau;
+  Eigen::VectorXd encoder;  // encoder harmonics (rad), EncoderSelfCal's order
 };
 
 struct PassResult {
@@ -86,6 +90,8 @@ class Engine {
   RunOutput run(const std::vector<FitModel>& models);
   const std::vector<LogSamples>& logs() const { return logs_; }
   const std::vector<SensorSpec>& sensors() const { return sensors_; }
+  // Encoder self-calibration (null: off); built over the same logs, in order.
+  void set_encoder_selfcal(std::shared_ptr<const EncoderSelfCal> e) { selfcal_ = std::move(e); }
 
  private:
   void make_layout(const std::vector<FitModel>& models);
@@ -103,6 +109,7 @@ class Engine {
   std::vector<SensorSpec> sensors_;
   FitOptions options_;
   Layout layout_;
+  std::shared_ptr<const EncoderSelfCal> selfcal_;
 };
 
 Result<std::vector<SensorSpec>> sensor_specs(const RunLog& first, const FitOptions& o,

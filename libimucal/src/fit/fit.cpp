@@ -69,6 +69,9 @@ std::string FitOptions::validate() const {
   if (!(loss_scale >= 0) || !std::isfinite(loss_scale)) return "loss_scale must be >= 0 (0: the loss's default)";
   if (!(correlation_block_s > 0) || !std::isfinite(correlation_block_s)) return "correlation_block_s must be > 0";
   if (max_iterations < 1) return "max_iterations must be >= 1";
+  if (encoder_harmonics < 0 || encoder_harmonics > 16) return "encoder_harmonics must be in [0, 16]";
+  if (encoder_harmonics > 0 && reference.rate_source != RateSource::encoder)
+    return "encoder self-calibration needs the reference rates from the encoder (rate_source encoder)";
   for (const auto& s : sensors)
     if (!find_sensor(s)) return "unknown sensor '" + s + "' (expected acc1, acc2, gyr1, gyr2 or comp)";
   return reference.validate();
@@ -137,6 +140,12 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
   const bool any_accel = layout_.any_accel;
   Eigen::VectorXd score;
   if (final) score = Eigen::VectorXd::Zero(P);
+  // Encoder self-calibration: Q extra columns per residual row (encoder_selfcal.hpp).
+  const int nq = selfcal_ ? layout_.encoder_n : 0, q0 = layout_.encoder;
+  Eigen::Matrix<double, 6, Eigen::Dynamic> encJ(6, nq);
+  Eigen::Matrix<double, 9, Eigen::Dynamic> encR(9, nq);
+  Eigen::Matrix<double, 3, Eigen::Dynamic> encD(3, nq);
+  Eigen::VectorXd encV(nq);
 
   // Normal equations per sensor block in their structure: the three rows of a sample
   // share z = [y, 1]; s_i holds the shared columns (accelerometer: lever arm, tilt, τ;
@@ -227,6 +236,10 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
       const ShiftedState ss = state_at(m, k, m.t_s[k] + tau);
       ReferenceAt ref;
       evaluate_reference(ss, up, upJ, g, any_accel, ref);
+      if (nq > 0) {
+        selfcal_->state_jacobian(L, m, k, m.t_s[k] + tau, encJ);
+        encR.noalias() = reference_state_partials(ss, up, g) * encJ;  // d(ω, α, g_up)/dp
+      }
       for (std::size_t b = 0; b < nb; ++b) {
         const Block& blk = layout_.blocks[b];
         const Eigen::Vector3d& y = ls.y[blk.sensor][j];
@@ -240,6 +253,18 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
           dref = ref.d_omega;
         }
         const Eigen::Vector3d e = blk.map.M * y + blk.map.b - refv;
+        if (nq > 0) {
+          if (blk.accel) {
+            const Eigen::Vector3d& w = ref.omega;
+            for (int q = 0; q < nq; ++q) {
+              const Eigen::Vector3d dw = encR.block<3, 1>(0, q), da = encR.block<3, 1>(3, q);
+              encD.col(q) = dw.cross(w.cross(blk.r)) + w.cross(dw.cross(blk.r)) + da.cross(blk.r) +
+                            encR.block<3, 1>(6, q);
+            }
+          } else {
+            encD = encR.topRows<3>();
+          }
+        }
         const Eigen::Vector4d z(y[0], y[1], y[2], 1.0);
         for (int i = 0; i < 3; ++i) {
           const double u = e[i] / blk.sigma[i];
@@ -257,6 +282,15 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
             acc.C.noalias() += (w * sv) * sv.transpose();
             acc.rz[i] += wz * rhs;
             acc.rs += (w * rhs) * sv;
+            if (nq > 0) {
+              const int idx[10] = {blk.x0 + 3 * i, blk.x0 + 3 * i + 1, blk.x0 + 3 * i + 2, blk.x0 + 9 + i,
+                                   blk.x0 + 12,    blk.x0 + 13,        blk.x0 + 14,
+                                   layout_.tilt,   layout_.tilt >= 0 ? layout_.tilt + 1 : -1, xt};
+              const double val[10] = {z[0], z[1], z[2], z[3], sv[0], sv[1], sv[2], sv[3], sv[4], sv[5]};
+              encV = -encD.row(i).transpose();
+              add_encoder_columns(N, R, idx, val, 10, q0, encV.data(), nq, w, rhs);
+              if (final) score.segment(q0, nq) += (w * e[i]) * encV;
+            }
             if (final) {
               const double we = w * e[i];
               score[blk.x0 + 3 * i] += we * z[0], score[blk.x0 + 3 * i + 1] += we * z[1];
@@ -273,6 +307,13 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
             acc.C += w * sv * sv;
             acc.rz[i] += wz * rhs;
             acc.rs += w * rhs * sv;
+            if (nq > 0) {
+              const int idx[5] = {blk.x0 + 3 * i, blk.x0 + 3 * i + 1, blk.x0 + 3 * i + 2, blk.x0 + 9 + i, xt};
+              const double val[5] = {z[0], z[1], z[2], z[3], sv};
+              encV = -encD.row(i).transpose();
+              add_encoder_columns(N, R, idx, val, 5, q0, encV.data(), nq, w, rhs);
+              if (final) score.segment(q0, nq) += (w * e[i]) * encV;
+            }
             if (final) {
               const double we = w * e[i];
               score[blk.x0 + 3 * i] += we * z[0], score[blk.x0 + 3 * i + 1] += we * z[1];
@@ -330,6 +371,7 @@ void Engine::make_layout(const std::vector<FitModel>& models) {
   layout_.tau.assign(logs_.size(), -1);
   if (options_.fit_time_offset && options_.time_offset_bound_s > 0)
     for (auto& v : layout_.tau) v = x++;
+  if (selfcal_ && selfcal_->size() > 0) layout_.encoder = x, layout_.encoder_n = selfcal_->size(), x += selfcal_->size();
   layout_.P = x;
   layout_.T = t + (x - layout_.tail_x0);
 }
@@ -407,6 +449,10 @@ RunOutput Engine::run(const std::vector<FitModel>& models) {
   State st;
   st.tilt.setZero();
   st.tau.assign(logs_.size(), options_.time_offset_s);
+  st.encoder = Eigen::VectorXd::Zero(layout_.encoder_n);
+  std::vector<Motion*> motions;
+  for (auto& l : logs_) motions.push_back(&l.motion);
+  if (selfcal_) selfcal_->apply(st.encoder, motions);
   for (Block& b : layout_.blocks) {
     b.map = AffineModel::identity();
     b.map.M.setZero();
@@ -485,7 +531,17 @@ RunOutput Engine::run(const std::vector<FitModel>& models) {
       }
     // Tail entries of θ are increments; they are zero at the new linearisation point.
     theta.segment(layout_.tail_t0, layout_.T - layout_.tail_t0).setZero();
-    const bool steps_small = max_dtau < 1e-8 && max_dtilt < 1e-10;
+    double max_denc = 0;
+    if (layout_.encoder >= 0) {
+      // A step beyond a few degrees is outside the linearisation; cut it.
+      Eigen::VectorXd step = x.segment(layout_.encoder, layout_.encoder_n);
+      const double limit = 5.0 * kDegToRad, big = step.cwiseAbs().maxCoeff();
+      if (big > limit) step *= limit / big;
+      st.encoder += step;
+      max_denc = big;
+      selfcal_->apply(st.encoder, motions);
+    }
+    const bool steps_small = max_dtau < 1e-8 && max_dtilt < 1e-10 && max_denc < 1e-9;
     const bool cost_settled = std::abs(prev_cost - cost) <= 1e-9 * cost;
     converged = it >= 1 && steps_small && (!robust || cost_settled);
     prev_cost = cost;
@@ -552,16 +608,12 @@ void Engine::covariance(RunOutput& out) const {
 Result<std::vector<SensorSpec>> sensor_specs(const RunLog& first, const FitOptions& o,
                                              std::vector<std::string>& warnings) {
   std::vector<std::string> names = o.sensors.empty() ? first.sensors() : o.sensors;
-  if (o.sensors.empty()) {
-    const auto mag = std::find(names.begin(), names.end(), "comp");
-    if (mag != names.end()) {
-      warnings.push_back("comp: magnetometer calibration is not part of this fit; skipped");
-      names.erase(mag);
-    }
-  } else if (std::find(names.begin(), names.end(), "comp") != names.end()) {
-    return fail(Errc::unsupported, "the magnetometer (comp) is not calibrated by this fit");
-  }
-  if (names.empty()) return fail(Errc::invalid_data, "the log has no gyroscope or accelerometer columns to fit");
+  // The magnetometer is fitted after the engine (calibrate.cpp), on its motion.
+  (void)warnings;
+  std::erase(names, std::string("comp"));
+  if (names.empty())
+    return fail(Errc::invalid_data, "the log has no gyroscope or accelerometer columns to fit (for the "
+                                    "magnetometer alone: imucal-fit mag)");
   std::vector<SensorSpec> out;
   for (const auto& n : names) out.push_back({n, find_sensor(n)->kind});
   return out;

@@ -69,6 +69,7 @@ std::string fit_table(const FitSummary& sum) {
                        sc.residual.mean_abs[i]);
     }
   }
+  if (!sum.encoder.empty()) s += "encoder self-calibration (error of the reading, e = reading - true):\n" + encoder_harmonics_table(sum);
   return s;
 }
 

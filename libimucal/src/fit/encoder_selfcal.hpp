@@ -1,0 +1,100 @@
+#pragma once
+// Encoder self-calibration inside the fit: the periodic errors of both encoders as
+// parameters of the reference. Private to libimucal; docs/calibration-model.md
+// ("Encoder self-calibration") has the model and its identifiability.
+//
+// Per axis a and harmonic k = 1..K, in the *reading* φ (as the lookup tables of
+// encoder_lut.hpp):  e_a(φ) = Σ_k c_k·cos kφ + s_k·sin kφ (rad),  θ = φ − e_a(φ).
+// The reference's angle, rate and acceleration are the smoothing differentiator
+// (a linear operator D) applied to θ, and φ is data, so
+//     state(p) = D[φ] − Σ_j p_j·D[b_j(φ)],     b_j ∈ {cos kφ, sin kφ}
+// is exactly linear in p: D[b_j] is computed once per log, and the motion for any
+// p is a sum. The reference (ω, α, C_SW) is nonlinear in the state; its Jacobian
+// is chained through the same Hermite interpolation the fit evaluates at t + τ
+// (reference_eval.hpp), so the Gauss–Newton fixed point is the least-squares one.
+
+#include <Eigen/Core>
+#include <array>
+#include <cstddef>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <imucal/calibration.hpp>
+#include <imucal/encoder_lut.hpp>
+#include <imucal/fit.hpp>
+#include <imucal/reference.hpp>
+#include <imucal/run_log.hpp>
+
+#include "reference_eval.hpp"
+
+namespace imucal::detail {
+
+class EncoderSelfCal {
+ public:
+  // Harmonics 1..K of the axes marked in `axes` ([0] outer/X, [1] inner/Y).
+  EncoderSelfCal(int harmonics, std::array<bool, 2> axes);
+
+  int harmonics() const { return K_; }
+  bool axis_active(int a) const { return axes_[a]; }
+  int size() const { return Q_; }  // parameters: 2K per active axis, [c_1, s_1, … c_K, s_K] per axis
+  int axis_of(int q) const { return axis_[q]; }
+  int order_of(int q) const { return order_[q]; }
+  bool is_sin(int q) const { return sin_[q]; }
+
+  // Builds D[b_j] for one log (in the order the engine holds its logs) and keeps the
+  // base motion. `motion` is reference_motion(log, ref) (table, if any, applied).
+  void add_log(const RunLog& log, const Motion& motion, const ReferenceOptions& ref);
+
+  // Sets motions[L].state = base − Σ p_j·D[b_j].
+  void apply(const Eigen::VectorXd& p, std::vector<Motion*> motions) const;
+
+  // d(interpolated state at t)/dp, rows [θ_out, θ_in, ω_out, ω_in, α_out, α_in].
+  void state_jacobian(std::size_t L, const Motion& m, std::size_t hint, double t,
+                      Eigen::Matrix<double, 6, Eigen::Dynamic>& J) const;
+
+  // Fraction of 10° bins of the reading that axis a visits in log L's rows.
+  static double coverage(const RunLog& log, const Motion& motion, int axis);
+
+ private:
+  int K_ = 0, Q_ = 0;
+  std::array<bool, 2> axes_{};
+  std::vector<int> axis_, order_;
+  std::vector<bool> sin_;
+  struct LogBasis {
+    std::vector<GimbalState<double>> base;
+    std::vector<double> d;  // [(row·Q + q)·3 + {value, rate, accel}]
+  };
+  std::vector<LogBasis> logs_;
+};
+
+// d(ω_S, α_S, g·C_SW·up_W)/d(state) at an interpolated state: 9×6, rows ω(3), α(3),
+// g_up(3); columns as EncoderSelfCal::state_jacobian.
+Eigen::Matrix<double, 9, 6> reference_state_partials(const ShiftedState& st, const Eigen::Vector3d& up_W, double g);
+
+// Adds one residual row's encoder columns (values v, at x indices q0 … q0+Q−1) to the
+// normal equations: the cross terms with the row's other entries (idx/val, nnz of
+// them) and the encoder block itself. `rhs` is the row's right-hand side.
+void add_encoder_columns(Eigen::MatrixXd& N, Eigen::VectorXd& R, const int* idx, const double* val, int nnz, int q0,
+                         const double* v, int Q, double w, double rhs);
+
+struct RunOutput;
+struct LogSamples;
+
+// FitOptions::encoder_harmonics > 0: the self-calibration over the engine's logs
+// (same order), or null when no axis covers its revolution (warnings say why).
+std::shared_ptr<EncoderSelfCal> make_encoder_selfcal(std::span<const RunLog> logs,
+                                                     const std::vector<LogSamples>& samples, const FitOptions& o,
+                                                     std::vector<std::string>& warnings);
+// Harmonics with σ, tables and warnings into the summary; the JSON field
+// "encoder_harmonics" into the calibration.
+void report_encoder_selfcal(const RunOutput& ro, const EncoderSelfCal& e, const FitOptions& o, FitSummary& sum,
+                            Calibration& cal);
+
+// The fitted error of one axis as a table of counts_per_rev entries (counts),
+// added to `base` (the table the reference already applied) when given.
+EncoderLut encoder_lut_from_harmonics(const Eigen::VectorXd& coef_rad, int K, const EncoderLut* base,
+                                      EncoderLutProvenance provenance);
+
+}  // namespace imucal::detail
