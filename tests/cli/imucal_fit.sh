@@ -13,7 +13,7 @@ check "fit succeeds" 0 $?
 expect_text "table has every fitted sensor" "$tmp/out.txt" "^gyr2 "
 expect_text "table header names units" "$tmp/out.txt" "lever\[mm\].*mean_abs"
 expect_text "truth comparison printed" "$tmp/out.txt" "errors against truth"
-expect_text "magnetometer skip is explained" "$tmp/err.txt" "comp: magnetometer"
+expect_text "magnetometer fitted in the same run" "$tmp/out.txt" "^magnetometer: converged"
 grep -q '"format": "imucal-calibration/1"' "$tmp/cal.json"
 check "calibration JSON written with its format tag" 0 $?
 
