@@ -99,7 +99,68 @@ void pass(std::span<const double> t, std::span<const double> x, int m, int order
   }
 }
 
+// The median of the time steps; throws unless t increases strictly.
+double median_step(std::span<const double> t) {
+  if (t.size() < 2) throw std::invalid_argument("smooth_derivatives: too few samples");
+  std::vector<double> steps(t.size() - 1);
+  for (std::size_t i = 0; i + 1 < t.size(); ++i) {
+    steps[i] = t[i + 1] - t[i];
+    if (!(steps[i] > 0)) throw std::invalid_argument("smooth_derivatives: time must increase strictly");
+  }
+  std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
+  return steps[steps.size() / 2];
+}
+
+// Inclusive suffix sums: out[i] = Σ_{j ≥ i} v[j].
+std::vector<double> suffix_sums(const std::vector<double>& v) {
+  std::vector<double> out(v.size());
+  double acc = 0;
+  for (std::size_t i = v.size(); i-- > 0;) out[i] = acc += v[i];
+  return out;
+}
+
 }  // namespace
+
+EffectiveKernels effective_kernels(std::span<const double> t, const DifferentiatorOptions& options) {
+  if (const auto err = options.validate(); !err.empty()) throw std::invalid_argument(err);
+  const double dt = median_step(t);
+  EffectiveKernels k;
+  k.dt_s = dt;
+  {
+    // rate = Σ_j a_j·x_j = Σ_i A_i·(x_i − x_{i−1}), A_i = Σ_{j≥i} a_j, and the increment
+    // x_i − x_{i−1} ≈ Δt·(ω_{i−1} + ω_i)/2.
+    const int m = half_width(options.rate_window_s, dt, options.order, t.size());
+    const Eigen::MatrixXd W = centred_weights(m, options.order);
+    std::vector<double> a(2 * m + 1);
+    for (int j = 0; j <= 2 * m; ++j) a[j] = W(1, j);  // ·1/Δt, and Δt from the increment cancels it
+    const std::vector<double> A = suffix_sums(a);     // A[i] for i = 1..2m (A[0] = Σa = 0)
+    k.rate.assign(2 * m + 1, 0.0);
+    for (int i = 1; i <= 2 * m; ++i) k.rate[i - 1] += 0.5 * A[i], k.rate[i] += 0.5 * A[i];
+  }
+  {
+    // accel = Σ_j b_j·x_j; two summations by parts give Σ_i C_i·(x_i − 2x_{i−1} + x_{i−2}),
+    // C_i = Σ_{l≥i} B_l, B_l = Σ_{j≥l} b_j, and the second difference is Δt²·α_{i−1}
+    // smoothed by a triangle of half-width Δt (three taps 1/12, 10/12, 1/12 match its
+    // second moment).
+    const int m = half_width(options.accel_window_s, dt, options.order, t.size());
+    const Eigen::MatrixXd W = centred_weights(m, options.order);
+    std::vector<double> b(2 * m + 1);
+    for (int j = 0; j <= 2 * m; ++j) b[j] = 2.0 * W(2, j);  // ·1/Δt², cancelled as above
+    const std::vector<double> B = suffix_sums(b);
+    std::vector<double> B1(B.begin() + 1, B.end());  // B_l for l = 1..2m
+    const std::vector<double> C = suffix_sums(B1);    // C[i-1] = C_i for i = 1..2m; C_1 = ΣB = 0
+    std::vector<double> raw(2 * m + 1, 0.0);
+    for (int i = 2; i <= 2 * m; ++i) raw[i - 1] = C[i - 1];  // C_i weights α at index i−1
+    k.accel.assign(2 * m + 1, 0.0);
+    for (int i = 0; i <= 2 * m; ++i) {
+      if (raw[i] == 0.0) continue;
+      k.accel[i] += raw[i] * (10.0 / 12.0);
+      if (i > 0) k.accel[i - 1] += raw[i] / 12.0;
+      if (i < 2 * m) k.accel[i + 1] += raw[i] / 12.0;
+    }
+  }
+  return k;
+}
 
 Derivatives smooth_derivatives(std::span<const double> t, std::span<const double> x,
                                const DifferentiatorOptions& options) {
@@ -108,13 +169,7 @@ Derivatives smooth_derivatives(std::span<const double> t, std::span<const double
   const std::size_t n = x.size();
   if (n < static_cast<std::size_t>(2 * (options.order / 2 + 1) + 1))
     throw std::invalid_argument("smooth_derivatives: too few samples for the polynomial order");
-  std::vector<double> steps(n - 1);
-  for (std::size_t i = 0; i + 1 < n; ++i) {
-    steps[i] = t[i + 1] - t[i];
-    if (!(steps[i] > 0)) throw std::invalid_argument("smooth_derivatives: time must increase strictly");
-  }
-  std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
-  const double dt = steps[steps.size() / 2];
+  const double dt = median_step(t);
   // Uniform when every stamp sits within 0.1 % of a step of the ideal grid.
   bool uniform = true;
   for (std::size_t i = 0; i < n && uniform; ++i)

@@ -44,18 +44,10 @@ check "imucal-fit fits the recording" 0 $?
 cat "$tmp/fit.txt"
 
 # Foundation limits: scale 1000 ppm, misalignment 1 mrad, gyro offset 1e-3 rad/s,
-# accel offset 0.01 m/s^2, lever arm 1 mm. Scale and offsets are held to them.
-# Misalignment gets 1.5 mrad and the lever arm 5 mm, a known gap: over the
-# virtual gimbal the fit lands 1.6-3.4 mm off in the lever arms and 0.3-1.2 mrad
-# in misalignment in every run measured (42 s to 168 s profiles, also with cogging
-# and encoder error switched off; shifting the IMU columns by a whole row moves the
-# lever error by only 0.2-0.3 mm, so it is not the sample pairing), while the
-# synthetic generator meets the limits through the same fit. The gap lies between
-# the simulator's models and the fit's reference motion, not in the recording.
-# These bounds still catch a broken recording (a lost pairing or a unit slip is
-# metres and radians off).
-mis_limit_mrad=1.5
-lever_limit_mm=5.0
+# accel offset 0.01 m/s^2, lever arm 1 mm. (The lever arm met them only once the
+# fit compared like with like: docs/calibration-model.md, "Matched filter".)
+mis_limit_mrad=1.0
+lever_limit_mm=1.0
 awk -v lever_limit="$lever_limit_mm" -v mis_limit="$mis_limit_mrad" '
   /errors against truth/ {on = 1; next}
   on && NF >= 5 && $1 ~ /^(acc|gyr)/ {

@@ -91,3 +91,46 @@ TEST(Differentiator, OptionsValidate) {
   o.order = 7;
   EXPECT_FALSE(o.validate().empty());
 }
+
+// The effective kernels reproduce what the differentiator does to a rate and an
+// acceleration: on a multi-tone angle (0.3–15 Hz, where the window's blur is large)
+// the kernel applied to the true derivative matches the differentiator's output far
+// better than the true derivative itself does.
+TEST(Differentiator, EffectiveKernelsReproduceItsSmoothing) {
+  const double dt = 0.004;
+  const std::size_t n = 3000;
+  const auto t = uniform_time(n, dt);
+  const double f[] = {0.3, 1.1, 2.9, 5.3, 8.7, 15.0};
+  const double amp[] = {1.0, 0.2, 0.05, 0.02, 0.01, 0.003};
+  std::vector<double> x(n, 0.0), w(n, 0.0), a(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i)
+    for (int j = 0; j < 6; ++j) {
+      const double p = 2 * kPi * f[j];
+      x[i] += amp[j] * std::sin(p * t[i] + j);
+      w[i] += amp[j] * p * std::cos(p * t[i] + j);
+      a[i] -= amp[j] * p * p * std::sin(p * t[i] + j);
+    }
+  const DifferentiatorOptions o;
+  const Derivatives d = smooth_derivatives(t, x, o);
+  const EffectiveKernels k = effective_kernels(t, o);
+  const auto apply = [&](const std::vector<double>& taps, const std::vector<double>& v) {
+    const std::size_t h = taps.size() / 2;
+    std::vector<double> out(n, 0.0);
+    for (std::size_t i = h; i + h < n; ++i)
+      for (std::size_t j = 0; j < taps.size(); ++j) out[i] += taps[j] * v[i + j - h];
+    return out;
+  };
+  EXPECT_NEAR(std::accumulate(k.rate.begin(), k.rate.end(), 0.0), 1.0, 1e-12);
+  EXPECT_NEAR(std::accumulate(k.accel.begin(), k.accel.end(), 0.0), 1.0, 1e-12);
+  EXPECT_NEAR(static_cast<double>(k.rate.size()) * dt, o.rate_window_s, 1.5 * dt);
+  EXPECT_NEAR(static_cast<double>(k.accel.size()) * dt, o.accel_window_s, 1.5 * dt);
+  const std::size_t skip = 40;
+  const double rate_blur = rms(d.rate, w, skip), rate_left = rms(d.rate, apply(k.rate, w), skip);
+  const double accel_blur = rms(d.accel, a, skip), accel_left = rms(d.accel, apply(k.accel, a), skip);
+  std::printf("rate: blur %.3g, after the kernel %.3g; accel: blur %.3g, after %.3g\n", rate_blur, rate_left,
+              accel_blur, accel_left);
+  // The rate kernel takes each increment as the trapezoid of two rate samples: a gain
+  // error tan(x)/x, x = πfΔt (1.2 % at 15 Hz), on what the window lets through.
+  EXPECT_LT(rate_left, 0.03 * rate_blur);
+  EXPECT_LT(accel_left, 0.01 * accel_blur);
+}

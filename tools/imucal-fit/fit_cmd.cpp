@@ -37,6 +37,9 @@ struct Args {
   double loss_scale = 0, tau_bound_ms = 20, time_offset_ms = 0, settle_ms = 0;
   bool no_time_offset = false, no_stddev = false;
   bool no_tilt = false;
+  bool no_matched_filter = false;
+  double rate_window_ms = imucal::DifferentiatorOptions{}.rate_window_s * 1e3;
+  double accel_window_ms = imucal::DifferentiatorOptions{}.accel_window_s * 1e3;
   bool quiet = false, verbose = false;
 };
 
@@ -45,6 +48,7 @@ int run_fit(const Args& a) {
   o.sensors = a.sensors;
   o.gravity_m_s2 = a.gravity;
   o.fit_base_tilt = !a.no_tilt;
+  o.matched_filter = !a.no_matched_filter;
   o.trim_start_s = a.trim.size() == 2 ? a.trim[0] : a.trim_start_s;
   o.trim_end_s = a.trim.size() == 2 ? a.trim[1] : a.trim_end_s;
   o.model = *imucal::parse_fit_model(a.model);
@@ -56,6 +60,8 @@ int run_fit(const Args& a) {
   o.settle_s = a.settle_ms * 1e-3;
   o.compute_stddev = !a.no_stddev;
   o.reference.rate_source = *imucal::parse_rate_source(a.rate_source);
+  o.reference.differentiator.rate_window_s = a.rate_window_ms * 1e-3;
+  o.reference.differentiator.accel_window_s = a.accel_window_ms * 1e-3;
   if (a.verbose) o.log = [](std::string_view s) { fmt::print(stderr, "imucal-fit: {}\n", s); };
   for (auto [path, lut] : {std::pair{&a.encoder_lut_x, &o.reference.encoder_lut_x},
                            std::pair{&a.encoder_lut_y, &o.reference.encoder_lut_y}}) {
@@ -170,6 +176,14 @@ Command add_fit_command(CLI::App& parent) {
       ->check(CLI::IsMember({"acc1", "acc2", "gyr1", "gyr2", "comp"}));
   fit->add_option("--gravity", a->gravity, "Local gravity, m/s^2")->capture_default_str()->check(CLI::PositiveNumber);
   fit->add_flag("--no-tilt", a->no_tilt, "Assume a level base instead of estimating its tilt");
+  fit->add_flag("--no-matched-filter", a->no_matched_filter,
+                "Compare raw samples with the smoothed reference (biases the lever arms at sharp ramps)");
+  fit->add_option("--rate-window-ms", a->rate_window_ms, "Differentiator window for the encoder rates, ms")
+      ->capture_default_str()
+      ->check(CLI::Range(8.0, 2000.0));
+  fit->add_option("--accel-window-ms", a->accel_window_ms, "Differentiator window for the encoder accelerations, ms")
+      ->capture_default_str()
+      ->check(CLI::Range(8.0, 2000.0));
   fit->add_option("--rate-source", a->rate_source, "Reference rates from the encoder angles or the servos' measured rates")
       ->capture_default_str()
       ->check(CLI::IsMember({"encoder", "servo"}));

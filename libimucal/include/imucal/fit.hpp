@@ -75,6 +75,13 @@ struct FitOptions {
   double trim_start_s = 0.0;              // ignore the first/last seconds of each run
   double trim_end_s = 0.0;
   double settle_s = 0.0;  // ignore this long after each change of a commanded reference or mode
+  // Compare like with like: filter each gyro (encoder rates) and accelerometer sample
+  // with the smoothing the differentiator applies to the reference's rates and
+  // accelerations (differentiator.hpp: effective_kernels), and the reference's
+  // angle- and rate-terms with it too. Without it the window's blur of the servo's
+  // acceleration ramps enters the lever-arm regressor α×r and biases the lever arm
+  // (≈ 3 mm at 2000 °/s² ramps). Samples whose window meets a gap are left out.
+  bool matched_filter = true;
   bool compute_stddev = true;
   // Time blocks of the autocorrelation-robust covariance; several times the
   // differentiator window (0.1 s) so the correlated reference noise stays inside a block.

@@ -302,6 +302,7 @@ Result<FitResult> fit_calibration(std::span<const RunLog> logs, const FitOptions
   sel.trim_end_s = o.trim_end_s;
   sel.settle_s = o.settle_s;
   sel.edge_s = o.fit_time_offset ? o.time_offset_bound_s : std::abs(o.time_offset_s);
+  sel.matched_filter = o.matched_filter;
   std::vector<detail::LogSamples> samples;
   std::vector<std::size_t> counts(names.size(), 0);
   for (std::size_t L = 0; L < logs.size(); ++L) {

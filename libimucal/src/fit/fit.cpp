@@ -210,6 +210,20 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
     const double tau = st.tau[L];
     const int xt = layout_.tau[L];
     reset();
+    // Matched filter: the smooth accelerometer terms of every row, filtered per sample below.
+    const std::vector<double>& kernel = ls.accel_kernel;
+    const bool matched = any_accel && !kernel.empty();
+    const std::size_t half = kernel.size() / 2;
+    std::vector<SmoothAccelTerms> terms;
+    if (matched) {
+      terms.resize(m.size());
+      for (std::size_t k = 0; k < m.size(); ++k) {
+        const ShiftedState ss = state_at(m, k, m.t_s[k] + tau);
+        ReferenceAt ref;
+        evaluate_reference(ss, up, upJ, g, true, ref);
+        terms[k] = smooth_accel_terms(ss, ref);
+      }
+    }
     long block_id = std::numeric_limits<long>::min();
     for (std::size_t j = 0; j < ls.k.size(); ++j) {
       const std::size_t k = ls.k[j];
@@ -227,6 +241,14 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
       const ShiftedState ss = state_at(m, k, m.t_s[k] + tau);
       ReferenceAt ref;
       evaluate_reference(ss, up, upJ, g, any_accel, ref);
+      // The unfiltered reference is kept for the residual statistics of the unfiltered samples.
+      const bool filtered = matched && k >= half && k + half < m.size();
+      Eigen::Matrix3d K_raw;
+      Eigen::Vector3d g_up_raw;
+      if (filtered) {
+        K_raw = ref.K, g_up_raw = ref.g_up;
+        filter_accel_reference(terms, k, kernel, ss, ref);
+      }
       for (std::size_t b = 0; b < nb; ++b) {
         const Block& blk = layout_.blocks[b];
         const Eigen::Vector3d& y = ls.y[blk.sensor][j];
@@ -281,8 +303,15 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
             }
           }
         }
-        out.sum_abs[b] += e.cwiseAbs();
-        out.sum_sq[b] += e.cwiseAbs2();
+        if (ls.y_raw.empty()) {
+          out.sum_abs[b] += e.cwiseAbs();
+          out.sum_sq[b] += e.cwiseAbs2();
+        } else {
+          const Eigen::Vector3d raw_ref = !blk.accel ? ref.omega : filtered ? Eigen::Vector3d(K_raw * blk.r + g_up_raw) : refv;
+          const Eigen::Vector3d e_raw = blk.map.M * ls.y_raw[blk.sensor][j] + blk.map.b - raw_ref;
+          out.sum_abs[b] += e_raw.cwiseAbs();
+          out.sum_sq[b] += e_raw.cwiseAbs2();
+        }
         ++out.n[b];
         if (robust)
           for (int i = 0; i < 3; ++i) out.abs_residuals[3 * b + i].push_back(std::abs(e[i]));

@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <vector>
 
 #include <imucal/kinematics.hpp>
 #include <imucal/reference.hpp>
@@ -68,6 +69,7 @@ struct ReferenceAt {
   Eigen::Vector3d d_g_up;                   // d(g_up)/dτ
   Eigen::Matrix3d C;                        // C_SW
   Eigen::Matrix3d K;                        // lever-arm matrix [ω]×² + [α]×
+  Eigen::Matrix3d dK;                       // dK/dτ
   Eigen::Vector3d g_up;                     // g·C_SW·up_W (specific force of gravity)
   Eigen::Matrix<double, 3, 2> g_up_tilt;    // d(g_up)/d(tilt)
 };
@@ -114,6 +116,8 @@ inline void evaluate_reference(const ShiftedState& st, const Eigen::Vector3d& up
   out.C = ry * rx;
   const Eigen::Matrix3d wx = skew(out.omega);
   out.K = wx * wx + skew(out.alpha);
+  const Eigen::Matrix3d dwx = skew(out.d_omega);
+  out.dK = dwx * wx + wx * dwx + skew(out.d_alpha);
   out.g_up = g * (out.C * up_W);
   out.g_up_tilt = g * (out.C * up_J);
   out.d_g_up = g * ((dry * rx * dti + ry * drx * st.d_outer_rad) * up_W);
@@ -121,9 +125,61 @@ inline void evaluate_reference(const ShiftedState& st, const Eigen::Vector3d& up
 
 // d(specific force at lever arm r)/dτ along the interpolated state.
 inline Eigen::Vector3d specific_force_rate(const ReferenceAt& ref, const Eigen::Vector3d& r) {
-  const Eigen::Vector3d& w = ref.omega;
-  const Eigen::Vector3d& dw = ref.d_omega;
-  return dw.cross(w.cross(r)) + w.cross(dw.cross(r)) + ref.d_alpha.cross(r) + ref.d_g_up;
+  return ref.dK * r + ref.d_g_up;
+}
+
+// The accelerometer reference split for the matched filter (samples.hpp): terms that
+// are functions of the angles and rates are filtered with the measurement's kernel;
+// the part linear in the axes' angular accelerations (c·a_out, a_in, s·a_out) is
+// not, because the differentiator's acceleration already carries that smoothing.
+struct SmoothAccelTerms {
+  Eigen::Matrix3d K_rate, dK_rate;  // [ω]×² + [α_ωω]× and d/dτ
+  Eigen::Vector3d g_up, d_g_up;
+  Eigen::Matrix<double, 3, 2> g_up_tilt;
+};
+
+inline Eigen::Vector3d axis_accel_part(const ShiftedState& st, Eigen::Vector3d* d_part) {
+  const auto& s = st.s;
+  const double c = std::cos(s.inner_rad), sn = std::sin(s.inner_rad);
+  const double ao = s.outer_accel_rad_s2, ai = s.inner_accel_rad_s2;
+  if (d_part)
+    *d_part = Eigen::Vector3d(-sn * st.d_inner_rad * ao + c * st.d_outer_accel, st.d_inner_accel,
+                              c * st.d_inner_rad * ao + sn * st.d_outer_accel);
+  return Eigen::Vector3d(c * ao, ai, sn * ao);
+}
+
+inline SmoothAccelTerms smooth_accel_terms(const ShiftedState& st, const ReferenceAt& ref) {
+  Eigen::Vector3d d_lin;
+  const Eigen::Vector3d lin = axis_accel_part(st, &d_lin);
+  SmoothAccelTerms t;
+  t.K_rate = ref.K - skew(lin);
+  t.dK_rate = ref.dK - skew(d_lin);
+  t.g_up = ref.g_up;
+  t.d_g_up = ref.d_g_up;
+  t.g_up_tilt = ref.g_up_tilt;
+  return t;
+}
+
+// Replaces ref's accelerometer terms at motion row k by the matched-filtered ones;
+// rows k ± half must exist.
+inline void filter_accel_reference(const std::vector<SmoothAccelTerms>& terms, std::size_t k,
+                                   const std::vector<double>& kernel, const ShiftedState& st, ReferenceAt& ref) {
+  const int half = static_cast<int>(kernel.size() / 2);
+  SmoothAccelTerms f;
+  f.K_rate.setZero(), f.dK_rate.setZero(), f.g_up.setZero(), f.d_g_up.setZero(), f.g_up_tilt.setZero();
+  for (int j = -half; j <= half; ++j) {
+    const SmoothAccelTerms& t = terms[k + j];
+    const double w = kernel[j + half];
+    f.K_rate += w * t.K_rate, f.dK_rate += w * t.dK_rate;
+    f.g_up += w * t.g_up, f.d_g_up += w * t.d_g_up, f.g_up_tilt += w * t.g_up_tilt;
+  }
+  Eigen::Vector3d d_lin;
+  const Eigen::Vector3d lin = axis_accel_part(st, &d_lin);
+  ref.K = f.K_rate + skew(lin);
+  ref.dK = f.dK_rate + skew(d_lin);
+  ref.g_up = f.g_up;
+  ref.d_g_up = f.d_g_up;
+  ref.g_up_tilt = f.g_up_tilt;
 }
 
 }  // namespace imucal::detail

@@ -21,10 +21,14 @@ struct SelectionOptions {
   double trim_start_s = 0, trim_end_s = 0;
   double settle_s = 0;
   double edge_s = 0;  // keep t + τ inside the run for |τ| ≤ edge_s
+  // Filter the gyros (encoder rates only) and accelerometers with the differentiator's
+  // effective kernels (differentiator.hpp); the engine filters the reference to match.
+  bool matched_filter = false;
 };
 
 struct SelectionCounts {
   std::size_t repeated_rows = 0, index_jumps = 0, saturated = 0, settling = 0;
+  std::size_t filter_gaps = 0;  // samples whose filter window met a gap or an excluded sample
 };
 
 // One log's samples: the motion, the rows used by any sensor (motion indices) and,
@@ -34,6 +38,12 @@ struct LogSamples {
   std::vector<std::uint32_t> k;
   std::vector<std::vector<Eigen::Vector3d>> y;  // [sensor][row]
   std::vector<std::size_t> count;               // usable samples per sensor
+  // Matched filter: the taps the accelerometer reference is filtered with (centred,
+  // on motion rows); empty when the samples are not filtered.
+  std::vector<double> accel_kernel;
+  // Matched filter: the unfiltered raw values ([sensor][row] as y), for the residual
+  // statistics people read (those validate reports); empty when not filtered.
+  std::vector<std::vector<Eigen::Vector3d>> y_raw;
 };
 
 // The integer range of a sensor kind's raw values.
