@@ -18,5 +18,6 @@ Command add_apply_command(CLI::App& parent);
 Command add_static_command(CLI::App& parent);
 Command add_mag_command(CLI::App& parent);
 Command add_noise_command(CLI::App& parent);
+Command add_export_command(CLI::App& parent);
 
 }  // namespace imucal_fit

@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
       imucal_fit::add_static_command(app),
       imucal_fit::add_mag_command(app),
       imucal_fit::add_noise_command(app),
+      imucal_fit::add_export_command(app),
   };
   if (argc > 1 && argv[1][0] != '-') {
     bool known = false;
