@@ -21,3 +21,10 @@ foreach(_dir ${_tool_dirs})
     endif()
   endif()
 endforeach()
+
+# imucal-fit --report: SHA-256 of the input files (Debian nettle-dev).
+if(TARGET imucal-fit)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(NETTLE REQUIRED IMPORTED_TARGET nettle)
+  target_link_libraries(imucal-fit PRIVATE PkgConfig::NETTLE)
+endif()

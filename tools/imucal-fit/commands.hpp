@@ -20,4 +20,7 @@ Command add_mag_command(CLI::App& parent);
 Command add_noise_command(CLI::App& parent);
 Command add_export_command(CLI::App& parent);
 
+// The command line as typed, for reports (report.cpp).
+void set_command_line(int argc, char** argv);
+
 }  // namespace imucal_fit

@@ -17,6 +17,7 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
+#include "report.hpp"
 
 namespace imucal_fit {
 
@@ -25,6 +26,7 @@ namespace {
 struct Args {
   std::vector<std::string> logs;
   std::string output;
+  std::string report;
   std::string truth;
   std::string encoder_lut_x, encoder_lut_y;
   std::vector<std::string> sensors;
@@ -119,6 +121,12 @@ int run_fit(const Args& a) {
     if (!summary.comparison.empty()) std::fputs((imucal::model_comparison_table(summary) + "\n").c_str(), stdout);
     std::fputs(imucal::fit_table(summary).c_str(), stdout);
   }
+  if (!a.report.empty()) {
+    std::vector<std::string> others;
+    for (const auto* p : {&a.encoder_lut_x, &a.encoder_lut_y})
+      if (!p->empty()) others.push_back(*p);
+    if (const int rc = report_for_fit(a.report, a.logs, logs, *result, o, others, a.quiet); rc != cli::kOk) return rc;
+  }
   if (!a.truth.empty()) {
     auto truth = imucal::read_calibration(a.truth);
     if (!truth) {
@@ -181,6 +189,9 @@ Command add_fit_command(CLI::App& parent) {
       ->check(CLI::ExistingFile);
   fit->add_option("--encoder-lut-y", a->encoder_lut_y, "Encoder table of servo Y, as --encoder-lut-x")
       ->check(CLI::ExistingFile);
+  fit->add_option("--report", a->report,
+                  "Write a report folder here: index.html (self-contained), figures as PNG and SVG, their data "
+                  "and gnuplot scripts (needs gnuplot)");
   fit->add_option("--truth", a->truth, "A calibration JSON with the true parameters (simulator): print the errors")
       ->check(CLI::ExistingFile);
   fit->add_option("--format", a->format, "What stdout gets: the parameter table (text) or the calibration JSON")

@@ -9,6 +9,7 @@
 
 int main(int argc, char** argv) {
   // `imucal-fit RUN.csv …` is short for `imucal-fit fit RUN.csv …`.
+  imucal_fit::set_command_line(argc, argv);
   std::vector<char*> args(argv, argv + argc);
   static char fit_word[] = "fit";
   CLI::App app{"imucal-fit: calibrate an IMU's gyroscopes and accelerometers from gimbal run logs"};

@@ -13,13 +13,14 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
+#include "report.hpp"
 
 namespace imucal_fit {
 
 namespace {
 
 struct Args {
-  std::string calibration, run, fit_run;
+  std::string calibration, run, fit_run, report;
   std::vector<std::string> sensors;
   std::string format = "text";
   double trim_start_s = 0, trim_end_s = 0;
@@ -49,6 +50,7 @@ int run_validate(const Args& a) {
   o.trim_start_s = a.trim_start_s;
   o.trim_end_s = a.trim_end_s;
   std::vector<std::pair<std::string, imucal::ValidationSummary>> results;
+  std::vector<ValidatedRun> runs;
   for (const auto& [label, path] : {std::pair<std::string, std::string>{"validation run", a.run},
                                     std::pair<std::string, std::string>{"fit run", a.fit_run}}) {
     if (path.empty()) continue;
@@ -63,6 +65,13 @@ int run_validate(const Args& a) {
       return cli::kRuntimeFailure;
     }
     results.emplace_back(label + " " + path, std::move(*v));
+    if (!a.report.empty()) runs.push_back({label + " " + path, path, std::move(*log), nullptr});
+  }
+  if (!a.report.empty()) {
+    for (std::size_t i = 0; i < runs.size(); ++i) runs[i].summary = &results[i].second;
+    if (const int rc = report_for_validate(a.report, a.calibration, *cal, runs, a.trim_start_s, a.trim_end_s, a.quiet);
+        rc != cli::kOk)
+      return rc;
   }
   if (a.format == "json") {
     std::string s = "{\"schema_version\": 1, \"validation\": " + json_errors(results[0].second);
@@ -90,6 +99,10 @@ Command add_validate_command(CLI::App& parent) {
       ->check(CLI::IsMember({"acc1", "acc2", "gyr1", "gyr2"}));
   cmd->add_option("--trim-start-s", a->trim_start_s, "Ignore the first seconds of each run")->check(CLI::NonNegativeNumber);
   cmd->add_option("--trim-end-s", a->trim_end_s, "Ignore the last seconds of each run")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--report", a->report,
+                  "Write a report folder here: index.html with bar charts of the errors per run, the signals of "
+                  "the validation run, figures as PNG and SVG (needs gnuplot)");
+  cmd->add_flag("-q,--quiet", a->quiet, "No progress on stderr");
   cmd->add_option("--format", a->format, "Output: text table or json")
       ->capture_default_str()
       ->check(CLI::IsMember({"text", "json"}));

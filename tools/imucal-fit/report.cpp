@@ -1,0 +1,622 @@
+// The calibration report: decimated data files, one gnuplot script per figure, one
+// gnuplot run for all of them (PNG + SVG), and index.html with the PNGs embedded.
+
+#include "report.hpp"
+
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <nettle/sha2.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <ctime>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <sstream>
+
+namespace imucal_fit {
+
+namespace {
+
+namespace fs = std::filesystem;
+using imucal::Errc;
+using imucal::fail;
+
+constexpr std::size_t kEnvelopeBuckets = 600;  // time series: min and max per bucket
+constexpr std::size_t kScatterPoints = 1200;
+constexpr double kZoomWindowS = 3.0;
+constexpr int kRateBins = 24;
+
+std::string& command_line_storage() {
+  static std::string s;
+  return s;
+}
+
+std::string html_escape(std::string_view s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
+// gnuplot string literal in double quotes (enhanced text off where it is used).
+std::string gp_quote(std::string_view s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+std::string unit_label(std::string_view unit) { return unit == "m/s^2" ? "m/s²" : std::string(unit); }
+
+bool finite(double v) { return std::isfinite(v); }
+
+// Rows of a table kept for plotting: per bucket of equal time, the row with each
+// column's minimum and the row with its maximum (the envelope of a long signal).
+std::string envelope_table(const std::vector<double>& t, const std::vector<const std::vector<double>*>& cols,
+                           std::size_t buckets) {
+  std::string out;
+  const std::size_t n = t.size();
+  if (n == 0) return out;
+  const auto row = [&](double tv, const std::vector<double>& v) {
+    out += fmt::format("{:.6g}", tv);
+    for (double x : v) out += finite(x) ? fmt::format(" {:.6g}", x) : " NaN";
+    out += '\n';
+  };
+  if (n <= 2 * buckets) {
+    for (std::size_t i = 0; i < n; ++i) {
+      std::vector<double> v;
+      for (const auto* c : cols) v.push_back((*c)[i]);
+      row(t[i], v);
+    }
+    return out;
+  }
+  for (std::size_t b = 0; b < buckets; ++b) {
+    const std::size_t lo = b * n / buckets, hi = (b + 1) * n / buckets;
+    std::vector<double> mn(cols.size(), std::numeric_limits<double>::quiet_NaN()), mx = mn;
+    for (std::size_t i = lo; i < hi; ++i)
+      for (std::size_t c = 0; c < cols.size(); ++c) {
+        const double x = (*cols[c])[i];
+        if (!finite(x)) continue;
+        if (!finite(mn[c]) || x < mn[c]) mn[c] = x;
+        if (!finite(mx[c]) || x > mx[c]) mx[c] = x;
+      }
+    row(t[lo], mn);
+    row(t[(lo + hi) / 2], mx);
+  }
+  return out;
+}
+
+imucal::Result<void> write_text(const fs::path& p, const std::string& text) {
+  std::ofstream f(p, std::ios::binary | std::ios::trunc);
+  f << text;
+  f.close();
+  if (!f) return fail(Errc::io_error, "cannot write " + p.string());
+  return {};
+}
+
+std::string read_bytes(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+
+// The head of every figure script: `fmt` picks PNG (default) or SVG. The PNG is libgd's
+// palette PNG (≈ 40 kB a figure, embedded in index.html); the SVG is the paper version.
+std::string script_head(const std::string& name, const std::string& title, int w, int h) {
+  return fmt::format(
+      "# {1}\n"
+      "# Data: {0}*.dat in this folder. Render: gnuplot -e \"fmt='svg'\" {0}.gp  (fmt: png or svg)\n"
+      "if (!exists(\"fmt\")) fmt = \"png\"\n"
+      "if (fmt eq \"svg\") {{\n"
+      "  set terminal svg size {2},{3} dynamic font \"Helvetica,12\" background rgb \"white\"\n"
+      "  set output \"{0}.svg\"\n"
+      "}} else {{\n"
+      "  set terminal png size {2},{3} font \"DejaVuSans,9\" background rgb \"white\"\n"
+      "  set output \"{0}.png\"\n"
+      "}}\n"
+      "set encoding utf8\n"
+      "set grid lc rgb \"#dddddd\"\n"
+      "set key top right box opaque noenhanced\n"
+      "set datafile missing \"NaN\"\n",
+      name, title, w, h);
+}
+
+const char* kAxisColour[3] = {"#1f77b4", "#2ca02c", "#d62728"};
+const char* kAxisName[3] = {"x", "y", "z"};
+
+struct Figure {
+  std::string name, title, caption;
+};
+
+struct Builder {
+  fs::path dir;
+  std::vector<Figure> figures;
+
+  imucal::Result<void> add(const std::string& name, const std::string& title, const std::string& caption,
+                           const std::string& script) {
+    if (auto r = write_text(dir / (name + ".gp"), script + "unset output\n"); !r) return r;
+    figures.push_back({name, title, caption});
+    return {};
+  }
+};
+
+// Angle rate norm |ω_S| = √(θ̇_out² + θ̇_in²) (ω's two parts are perpendicular), deg/s,
+// by central differences over ±5 rows of the encoder angles.
+std::vector<double> rate_norm_deg_s(const imucal::RunLog& applied) {
+  const auto& t = applied.at("t");
+  const auto& ax = applied.at("x_angle_meas");
+  const auto& ay = applied.at("y_angle_meas");
+  const std::size_t n = t.size();
+  std::vector<double> r(n, std::numeric_limits<double>::quiet_NaN());
+  constexpr std::size_t h = 5;
+  for (std::size_t i = h; i + h < n; ++i) {
+    const double dt = t[i + h] - t[i - h];
+    if (!(dt > 0)) continue;
+    r[i] = std::hypot((ax[i + h] - ax[i - h]) / dt, (ay[i + h] - ay[i - h]) / dt);
+  }
+  return r;
+}
+
+imucal::Result<void> sensor_figures(Builder& b, const ReportInput& in, const std::string& s,
+                                    const imucal::SensorCalibration& cal) {
+  const auto& applied = *in.applied;
+  const std::string u = cal.kind == imucal::SensorKind::gyro ? "rad_s" : "m_s2";
+  std::vector<const std::vector<double>*> ref, calc;
+  for (const char* ax : kAxisName) {
+    const auto* r = applied.find(fmt::format("{}_ref_{}_{}", s, ax, u));
+    const auto* c = applied.find(fmt::format("{}_{}_{}", s, ax, u));
+    if (!r || !c) return {};  // not in the applied run (e.g. a magnetometer)
+    ref.push_back(r);
+    calc.push_back(c);
+  }
+  const auto& t = applied.at("t");
+  std::vector<std::vector<double>> res(3, std::vector<double>(t.size()));
+  for (int a = 0; a < 3; ++a)
+    for (std::size_t i = 0; i < t.size(); ++i) res[a][i] = (*calc[a])[i] - (*ref[a])[i];
+  const std::string unit = unit_label(cal.unit);
+  const std::string what = cal.kind == imucal::SensorKind::gyro ? "angular rate" : "specific force";
+
+  // Signals: t, ref xyz, cal xyz, residual xyz (envelope-decimated).
+  std::vector<const std::vector<double>*> cols = ref;
+  cols.insert(cols.end(), calc.begin(), calc.end());
+  for (auto& r : res) cols.push_back(&r);
+  if (auto w = write_text(b.dir / (s + "_signals.dat"),
+                          "# t_s ref_x ref_y ref_z cal_x cal_y cal_z res_x res_y res_z (" + cal.unit +
+                              "); min/max per time bucket\n" + envelope_table(t, cols, kEnvelopeBuckets));
+      !w)
+    return w;
+  // Raw counts from the log.
+  const auto& log = *in.log;
+  std::vector<const std::vector<double>*> raw;
+  for (const char* ax : kAxisName) raw.push_back(&log.at(fmt::format("{}_{}", s, ax)));
+  if (auto w = write_text(b.dir / (s + "_raw.dat"), "# t_s raw_x raw_y raw_z (counts)\n" +
+                                                      envelope_table(log.at("t"), raw, kEnvelopeBuckets));
+      !w)
+    return w;
+  // Zoom: the full-rate window of kZoomWindowS where the reference changes fastest.
+  std::size_t best = 0;
+  double best_var = -1;
+  const double t0 = t.empty() ? 0 : t.front(), t1 = t.empty() ? 0 : t.back();
+  for (double start = t0; start + kZoomWindowS <= t1; start += kZoomWindowS / 2) {
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    std::size_t first = std::lower_bound(t.begin(), t.end(), start) - t.begin();
+    for (std::size_t i = first; i < t.size() && t[i] < start + kZoomWindowS; ++i)
+      if (finite((*ref[0])[i])) {
+        lo = std::min(lo, (*ref[0])[i]);
+        hi = std::max(hi, (*ref[0])[i]);
+      }
+    if (hi - lo > best_var) {
+      best_var = hi - lo;
+      best = first;
+    }
+  }
+  std::string zoom = "# t_s ref_x ref_y ref_z cal_x cal_y cal_z, every row of the window\n";
+  double zoom_from = t.empty() ? 0 : t[best], zoom_to = zoom_from + kZoomWindowS;
+  for (std::size_t i = best; i < t.size() && t[i] < zoom_to; ++i) {
+    zoom += fmt::format("{:.6g}", t[i]);
+    for (const auto* c : ref) zoom += finite((*c)[i]) ? fmt::format(" {:.6g}", (*c)[i]) : " NaN";
+    for (const auto* c : calc) zoom += finite((*c)[i]) ? fmt::format(" {:.6g}", (*c)[i]) : " NaN";
+    zoom += '\n';
+  }
+  if (auto w = write_text(b.dir / (s + "_zoom.dat"), zoom); !w) return w;
+  // Residual against the rate: a scatter (every k-th sample) and the mean |e| per rate bin.
+  const auto rate = rate_norm_deg_s(applied);
+  double rmax = 0;
+  for (double r : rate)
+    if (finite(r)) rmax = std::max(rmax, r);
+  const std::size_t stride = std::max<std::size_t>(1, t.size() / kScatterPoints);
+  std::string scatter = "# rate_deg_s res_x res_y res_z\n";
+  std::vector<Eigen::Vector3d> sum(kRateBins, Eigen::Vector3d::Zero());
+  std::vector<int> count(kRateBins, 0);
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    if (!finite(rate[i]) || !finite(res[0][i]) || !finite(res[1][i]) || !finite(res[2][i])) continue;
+    if (i % stride == 0) scatter += fmt::format("{:.5g} {:.5g} {:.5g} {:.5g}\n", rate[i], res[0][i], res[1][i], res[2][i]);
+    const int bin = rmax > 0 ? std::min(kRateBins - 1, static_cast<int>(rate[i] / rmax * kRateBins)) : 0;
+    sum[bin] += Eigen::Vector3d(std::abs(res[0][i]), std::abs(res[1][i]), std::abs(res[2][i]));
+    ++count[bin];
+  }
+  std::string bins = "# rate_deg_s mean_abs_x mean_abs_y mean_abs_z samples\n";
+  for (int k = 0; k < kRateBins; ++k)
+    if (count[k] >= 10) {
+      const Eigen::Vector3d m = sum[k] / count[k];
+      bins += fmt::format("{:.5g} {:.5g} {:.5g} {:.5g} {}\n", (k + 0.5) * rmax / kRateBins, m.x(), m.y(), m.z(), count[k]);
+    }
+  if (auto w = write_text(b.dir / (s + "_rate.dat"), scatter); !w) return w;
+  if (auto w = write_text(b.dir / (s + "_rate_bins.dat"), bins); !w) return w;
+
+  // Figure 1 (seed 4.2/4.4): reference (left) and raw counts (right).
+  {
+    std::string g = script_head(s + "_reference_raw", s + ": reference and raw signals", 1100, 420);
+    g += fmt::format("set multiplot layout 1,2 title {}\nset xlabel \"t [s]\"\n",
+                     gp_quote(s + ": reference " + what + " (left) and raw readings (right), " + in.signals_label));
+    g += fmt::format("set ylabel {}\nplot ", gp_quote("reference [" + unit + "]"));
+    for (int a = 0; a < 3; ++a)
+      g += fmt::format("{}\"{}_signals.dat\" using 1:{} with lines lw 1 lc rgb \"{}\" title \"{}\"", a ? ", " : "", s,
+                       2 + a, kAxisColour[a], kAxisName[a]);
+    g += "\nset ylabel \"raw [counts]\"\nplot ";
+    for (int a = 0; a < 3; ++a)
+      g += fmt::format("{}\"{}_raw.dat\" using 1:{} with lines lw 1 lc rgb \"{}\" title \"{}\"", a ? ", " : "", s, 2 + a,
+                       kAxisColour[a], kAxisName[a]);
+    g += "\nunset multiplot\n";
+    if (auto r = b.add(s + "_reference_raw", s + ": reference and raw",
+                       "Reference from the encoders (left) against the raw counts (right): same shape, "
+                       "the scale is what the calibration finds (seed figs. 4.2, 4.4).",
+                       g);
+        !r)
+      return r;
+  }
+  // Figure 2 (seed 4.3/4.5): reference (blue) with calibrated (red) per axis, and a zoom.
+  {
+    std::string g = script_head(s + "_calibrated", s + ": reference and calibrated signals", 1100, 760);
+    g += fmt::format("set multiplot layout 3,2 title {}\n",
+                     gp_quote(fmt::format("{}: reference (blue) and calibrated (red); right: {:.1f}-{:.1f} s at full rate",
+                                          s, zoom_from, zoom_to)));
+    for (int a = 0; a < 3; ++a) {
+      g += fmt::format("set ylabel {}\n", gp_quote(std::string(kAxisName[a]) + " [" + unit + "]"));
+      g += a == 2 ? "set xlabel \"t [s]\"\n" : "unset xlabel\n";
+      g += fmt::format(
+          "plot \"{0}_signals.dat\" using 1:{1} with lines lw 1.2 lc rgb \"#1f4fbf\" title \"reference\", "
+          "\"\" using 1:{2} with lines lw 0.8 lc rgb \"#d62728\" title \"calibrated\"\n",
+          s, 2 + a, 5 + a);
+      g += fmt::format(
+          "plot \"{0}_zoom.dat\" using 1:{1} with lines lw 1.5 lc rgb \"#1f4fbf\" title \"reference\", "
+          "\"\" using 1:{2} with lines lw 1 lc rgb \"#d62728\" title \"calibrated\"\n",
+          s, 2 + a, 5 + a);
+    }
+    g += "unset multiplot\n";
+    if (auto r = b.add(s + "_calibrated", s + ": reference and calibrated",
+                       "Calibrated signal (red) on the reference (blue), per axis; the right column zooms into "
+                       "the window where the reference changes most (seed figs. 4.3, 4.5).",
+                       g);
+        !r)
+      return r;
+  }
+  // Figure 3: residual against time.
+  {
+    std::string g = script_head(s + "_residual_time", s + ": residual against time", 1100, 620);
+    g += fmt::format("set multiplot layout 3,1 title {}\n",
+                     gp_quote(s + ": calibrated minus reference [" + unit + "], min/max envelope"));
+    for (int a = 0; a < 3; ++a) {
+      g += a == 2 ? "set xlabel \"t [s]\"\n" : "unset xlabel\n";
+      g += fmt::format("set ylabel {}\nplot \"{}_signals.dat\" using 1:{} with lines lw 1 lc rgb \"{}\" title \"{}\"\n",
+                       gp_quote(std::string("e_") + kAxisName[a]), s, 8 + a, kAxisColour[a], kAxisName[a]);
+    }
+    g += "unset multiplot\n";
+    if (auto r = b.add(s + "_residual_time", s + ": residual against time",
+                       "Residual per axis over the run (seed fig. 4.8); a periodic part points at the encoder "
+                       "or the servo control.",
+                       g);
+        !r)
+      return r;
+  }
+  // Figure 4: residual against rate.
+  {
+    std::string g = script_head(s + "_residual_rate", s + ": residual against rate", 1100, 460);
+    g += fmt::format("set title {}\nset xlabel \"|ω| [°/s]\"\nset ylabel {}\n",
+                     gp_quote(s + ": residual against the gimbal's angular rate"),
+                     gp_quote("calibrated − reference [" + unit + "]"));
+    g += "plot ";
+    for (int a = 0; a < 3; ++a)
+      g += fmt::format(
+          "\"{0}_rate.dat\" using 1:{1} with points pt 7 ps 0.2 lc rgb \"{2}\" notitle, "
+          "\"{0}_rate_bins.dat\" using 1:{1} with linespoints lw 2 pt 5 ps 0.6 lc rgb \"{2}\" title \"mean |e_{3}|\"{4}",
+          s, 2 + a, kAxisColour[a], kAxisName[a], a < 2 ? ", " : "\n");
+    if (auto r = b.add(s + "_residual_rate", s + ": residual against rate",
+                       "Residual samples (dots) and their mean absolute value per rate bin (lines): errors "
+                       "growing with speed, as the seed found, show here.",
+                       g);
+        !r)
+      return r;
+  }
+  return {};
+}
+
+imucal::Result<void> error_figures(Builder& b, const ReportInput& in) {
+  std::map<std::string, std::string> units;
+  for (const auto& run : in.errors)
+    for (const auto& [s, e] : run.sensors) units[s] = e.first;
+  for (const auto& [s, unit] : units) {
+    std::string dat = "axis";
+    std::vector<const RunErrors*> runs;
+    for (const auto& run : in.errors)
+      if (run.sensors.contains(s)) {
+        std::string label = run.label;
+        std::replace(label.begin(), label.end(), '"', '\'');
+        dat += " \"" + label + "\"";
+        runs.push_back(&run);
+      }
+    dat += "\n";
+    for (int a = 0; a < 3; ++a) {
+      dat += kAxisName[a];
+      for (const auto* run : runs) dat += fmt::format(" {:.6g}", run->sensors.at(s).second[a]);
+      dat += "\n";
+    }
+    const std::string name = "errors_" + s;
+    if (auto w = write_text(b.dir / (name + ".dat"), dat); !w) return w;
+    std::string g = script_head(name, s + ": mean absolute error per axis and run", 800, 420);
+    g += fmt::format(
+        "set title {}\nset style data histograms\nset style histogram clustered gap 1\n"
+        "set style fill solid 0.85 border -1\nset boxwidth 0.9\nset yrange [0:*]\nset ylabel {}\n"
+        "set key top left box opaque noenhanced autotitle columnheader\n"
+        "plot for [i=2:{}] \"{}.dat\" using i:xtic(1)\n",
+        gp_quote(s + ": mean absolute error against the reference"), gp_quote("mean |e| [" + unit_label(unit) + "]"),
+        runs.size() + 1, name);
+    if (auto r = b.add(name, s + ": mean absolute error per run",
+                       "Mean absolute error of the calibrated signal per axis, one bar per run (seed figs. 4.6, 4.7).", g);
+        !r)
+      return r;
+  }
+  return {};
+}
+
+imucal::Result<void> encoder_figures(Builder& b, const ReportInput& in) {
+  for (const auto& [axis, lut] : in.luts) {
+    if (!lut) continue;
+    const std::string name = "encoder_" + axis;
+    const double dpc = lut->deg_per_count();
+    const auto e = lut->correction_counts();
+    const auto q = lut->quantised_counts();
+    std::string dat = "# reading_deg error_before_deg error_after_deg (after: the int16 firmware table)\n";
+    for (std::size_t c = 0; c < e.size(); ++c)
+      dat += fmt::format("{:.6g} {:.6g} {:.6g}\n", c * dpc, e[c] * dpc, (e[c] - q[c]) * dpc);
+    if (auto w = write_text(b.dir / (name + ".dat"), dat); !w) return w;
+    std::string g = script_head(name, "servo " + axis + ": encoder error before and after the table", 1000, 420);
+    g += fmt::format(
+        "set title {}\nset xlabel \"encoder reading [°]\"\nset ylabel \"error [°]\"\nset xrange [0:360]\n"
+        "set xtics 45\nplot \"{}.dat\" using 1:2 with lines lw 1.5 lc rgb \"#d62728\" title \"before: reading − true "
+        "(the table)\", \"\" using 1:3 with lines lw 1.5 lc rgb \"#1f4fbf\" title \"after: corrected by the int16 table\"\n",
+        gp_quote(fmt::format("servo {}: encoder error, peak-to-peak {:.3f}° before", axis, lut->peak_to_peak_deg())),
+        name);
+    if (auto r = b.add(name, "servo " + axis + ": encoder table",
+                       "The encoder's periodic error as the table models it (before) and what the servo's "
+                       "integer table leaves of it (after): the quantisation to whole counts.",
+                       g);
+        !r)
+      return r;
+  }
+  return {};
+}
+
+// The gnuplot executable on PATH, or empty.
+std::string find_gnuplot() {
+  const char* path = std::getenv("PATH");
+  if (!path) return {};
+  std::string_view p(path);
+  while (!p.empty()) {
+    const auto colon = p.find(':');
+    const fs::path candidate = fs::path(std::string(p.substr(0, colon))) / "gnuplot";
+    if (::access(candidate.c_str(), X_OK) == 0) return candidate.string();
+    if (colon == std::string_view::npos) break;
+    p.remove_prefix(colon + 1);
+  }
+  return {};
+}
+
+imucal::Result<void> run_gnuplot(const std::string& exe, const fs::path& dir) {
+  const pid_t pid = ::fork();
+  if (pid < 0) return fail(Errc::io_error, "fork failed");
+  if (pid == 0) {
+    if (::chdir(dir.c_str()) != 0) ::_exit(126);
+    const int fd = ::open("gnuplot.log", O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (fd >= 0) {
+      ::dup2(fd, 1);
+      ::dup2(fd, 2);
+      ::close(fd);
+    }
+    ::execl(exe.c_str(), "gnuplot", "render.gp", static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0)
+    if (errno != EINTR) return fail(Errc::io_error, "waitpid failed");
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    std::string log = read_bytes(dir / "gnuplot.log");
+    if (log.size() > 600) log = "…" + log.substr(log.size() - 600);
+    return fail(Errc::invalid_data, fmt::format("gnuplot failed (see {}): {}", (dir / "gnuplot.log").string(), log));
+  }
+  return {};
+}
+
+std::string now_utc() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  ::gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S UTC", &tm);
+  return buf;
+}
+
+std::string calibration_html(const imucal::Calibration& c) {
+  std::string h =
+      "<table class=\"num\"><tr><th>sensor</th><th>unit</th><th>model</th><th>matrix M (SI per count)</th>"
+      "<th>offset b</th><th>lever arm [mm]</th><th>τ [ms]</th><th>mean |e| x, y, z</th></tr>\n";
+  for (const auto& [name, s] : c.sensors) {
+    std::string m;
+    for (int r = 0; r < 3; ++r)
+      m += fmt::format("{:+.6e} {:+.6e} {:+.6e}{}", s.map.M(r, 0), s.map.M(r, 1), s.map.M(r, 2), r < 2 ? "<br>" : "");
+    h += fmt::format(
+        "<tr><td>{}</td><td>{}</td><td>{}</td><td class=\"mono\">{}</td><td class=\"mono\">{:+.5f}<br>{:+.5f}<br>{:+.5f}</td>"
+        "<td class=\"mono\">{}</td><td>{:.3f}</td><td class=\"mono\">{:.4g}<br>{:.4g}<br>{:.4g}</td></tr>\n",
+        html_escape(name), html_escape(s.unit), html_escape(s.model), m, s.map.b.x(), s.map.b.y(), s.map.b.z(),
+        s.lever_arm_m ? fmt::format("{:.1f}<br>{:.1f}<br>{:.1f}", s.lever_arm_m->x() * 1e3, s.lever_arm_m->y() * 1e3,
+                                    s.lever_arm_m->z() * 1e3)
+                      : "—",
+        s.time_offset_s * 1e3, s.residual.mean_abs.x(), s.residual.mean_abs.y(), s.residual.mean_abs.z());
+  }
+  h += fmt::format("</table>\n<p>Gravity {} m/s², base tilt [{:.4f}, {:.4f}] mrad.</p>\n", c.gravity_m_s2,
+                   c.base_tilt_rad.x() * 1e3, c.base_tilt_rad.y() * 1e3);
+  return h;
+}
+
+}  // namespace
+
+void set_command_line(int argc, char** argv) {
+  std::string s;
+  for (int i = 0; i < argc; ++i) {
+    std::string a = argv[i];
+    const bool plain = !a.empty() && a.find_first_not_of(
+                                         "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_./=,:+@%") ==
+                                         std::string::npos;
+    if (!plain) {
+      std::string q = "'";
+      for (char c : a) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+      a = q + "'";
+    }
+    s += (i ? " " : "") + a;
+  }
+  command_line_storage() = s;
+}
+
+const std::string& command_line() { return command_line_storage(); }
+
+std::string sha256_hex_of_file(const std::filesystem::path& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return {};
+  sha256_ctx ctx;
+  sha256_init(&ctx);
+  std::vector<char> buf(1 << 16);
+  while (f) {
+    f.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+    const auto n = f.gcount();
+    if (n > 0) sha256_update(&ctx, static_cast<std::size_t>(n), reinterpret_cast<const std::uint8_t*>(buf.data()));
+  }
+  if (f.bad()) return {};
+  std::uint8_t digest[SHA256_DIGEST_SIZE];
+  sha256_digest(&ctx, SHA256_DIGEST_SIZE, digest);
+  std::string hex;
+  for (auto d : digest) hex += fmt::format("{:02x}", d);
+  return hex;
+}
+
+std::string base64(std::string_view bytes) {
+  static constexpr char kAlphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((bytes.size() + 2) / 3 * 4);
+  std::size_t i = 0;
+  for (; i + 2 < bytes.size(); i += 3) {
+    const unsigned v = (static_cast<unsigned char>(bytes[i]) << 16) | (static_cast<unsigned char>(bytes[i + 1]) << 8) |
+                       static_cast<unsigned char>(bytes[i + 2]);
+    for (int k = 3; k >= 0; --k) out += kAlphabet[(v >> (6 * k)) & 63];
+  }
+  if (const std::size_t rest = bytes.size() - i; rest > 0) {
+    unsigned v = static_cast<unsigned char>(bytes[i]) << 16;
+    if (rest == 2) v |= static_cast<unsigned char>(bytes[i + 1]) << 8;
+    out += kAlphabet[(v >> 18) & 63];
+    out += kAlphabet[(v >> 12) & 63];
+    out += rest == 2 ? kAlphabet[(v >> 6) & 63] : '=';
+    out += '=';
+  }
+  return out;
+}
+
+imucal::Result<ReportSummary> write_report(const std::filesystem::path& dir, const ReportInput& in) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) return fail(Errc::io_error, fmt::format("cannot create {}: {}", dir.string(), ec.message()));
+  Builder b{dir, {}};
+  if (in.calibration && in.log && in.applied)
+    for (const auto& [name, s] : in.calibration->sensors)
+      if (in.log->has_sensor(name))
+        if (auto r = sensor_figures(b, in, name, s); !r) return std::unexpected(r.error());
+  if (auto r = error_figures(b, in); !r) return std::unexpected(r.error());
+  if (auto r = encoder_figures(b, in); !r) return std::unexpected(r.error());
+
+  std::string render = "# Renders every figure of this report as PNG and SVG: gnuplot render.gp\n";
+  for (const auto& f : b.figures)
+    render += fmt::format("fmt = \"png\"; load \"{0}.gp\"; reset\nfmt = \"svg\"; load \"{0}.gp\"; reset\n", f.name);
+  if (auto w = write_text(dir / "render.gp", render); !w) return std::unexpected(w.error());
+
+  const std::string exe = find_gnuplot();
+  if (exe.empty())
+    return fail(Errc::unavailable,
+                fmt::format("gnuplot is not installed (Debian: apt-get install gnuplot-nox); the data and scripts "
+                            "are in {}, render them with `gnuplot render.gp` there",
+                            dir.string()));
+  const auto start = std::chrono::steady_clock::now();
+  if (auto r = run_gnuplot(exe, dir); !r) return std::unexpected(r.error());
+  ReportSummary sum;
+  sum.render_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+  // index.html
+  std::string h = fmt::format(
+      "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>{0}</title>\n<style>\n"
+      "body{{font-family:sans-serif;max-width:1150px;margin:1em auto;padding:0 1em;color:#222}}\n"
+      "table{{border-collapse:collapse;margin:.5em 0}}td,th{{border:1px solid #ccc;padding:3px 6px;text-align:left;"
+      "vertical-align:top}}\n.mono,pre,code{{font-family:monospace;font-size:12px}}pre{{background:#f6f6f6;padding:.6em;"
+      "overflow-x:auto}}\nfigure{{margin:1.2em 0}}figure img{{width:100%;height:auto;border:1px solid #ddd}}\n"
+      "figcaption{{font-size:13px;color:#444}}.warn{{color:#a40}}\n</style></head><body>\n<h1>{0}</h1>\n",
+      html_escape(in.title));
+  h += "<h2>Provenance</h2>\n<table>\n";
+  h += fmt::format("<tr><th>software</th><td>gimbal-imucal {} (imucal-fit)</td></tr>\n", GIMBALCAL_VERSION);
+  h += fmt::format("<tr><th>written</th><td>{}</td></tr>\n", now_utc());
+  h += fmt::format("<tr><th>command line</th><td><code>{}</code></td></tr>\n</table>\n", html_escape(command_line()));
+  h += "<table><tr><th>input file</th><th>bytes</th><th>SHA-256</th></tr>\n";
+  for (const auto& f : in.input_files) {
+    const auto size = fs::file_size(f, ec);
+    h += fmt::format("<tr><td>{}</td><td>{}</td><td class=\"mono\">{}</td></tr>\n", html_escape(f),
+                     ec ? std::string("?") : std::to_string(size), sha256_hex_of_file(f));
+  }
+  h += "</table>\n<h2>Parameters</h2>\n";
+  if (in.calibration) h += calibration_html(*in.calibration);
+  if (!in.parameter_text.empty()) h += "<pre>" + html_escape(in.parameter_text) + "</pre>\n";
+  if (!in.warnings.empty()) {
+    h += "<ul class=\"warn\">\n";
+    for (const auto& w : in.warnings) h += "<li>warning: " + html_escape(w) + "</li>\n";
+    h += "</ul>\n";
+  }
+  h += "<h2>Figures</h2>\n<p>Each figure is also in this folder as PNG and SVG, with its data (<code>.dat</code>) and "
+       "gnuplot script (<code>.gp</code>): edit a script and run <code>gnuplot NAME.gp</code> (or "
+       "<code>gnuplot -e \"fmt='svg'\" NAME.gp</code>), or <code>gnuplot render.gp</code> for all.</p>\n";
+  for (const auto& f : b.figures) {
+    const std::string png = read_bytes(dir / (f.name + ".png"));
+    if (png.empty()) return fail(Errc::invalid_data, "gnuplot wrote no " + f.name + ".png");
+    h += fmt::format(
+        "<figure id=\"{0}\"><h3>{1}</h3><img alt=\"{1}\" src=\"data:image/png;base64,{2}\">\n"
+        "<figcaption>{3} Files: <code>{0}.svg</code>, <code>{0}.png</code>, <code>{0}.gp</code>.</figcaption></figure>\n",
+        f.name, html_escape(f.title), base64(png), html_escape(f.caption));
+    ++sum.figures;
+  }
+  h += "</body></html>\n";
+  sum.index = dir / "index.html";
+  if (auto w = write_text(sum.index, h); !w) return std::unexpected(w.error());
+  sum.html_bytes = h.size();
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (e.is_regular_file()) sum.folder_bytes += e.file_size();
+  return sum;
+}
+
+}  // namespace imucal_fit
