@@ -55,6 +55,18 @@ else
   done
   expect_text "bar chart has both runs" "$tmp/val/errors_gyr1.dat" '^axis "validation run .*b.csv" "fit run .*a.csv"$'
 
+  # An encoder table (the layout imucal-encoder writes): its curve before and after.
+  awk 'BEGIN{print "# format: encoder-lut/1"; print "# counts_per_rev: 4096"; print "count,correction_counts,correction_deg";
+       for (c = 0; c < 4096; c++) { e = 10.3 * sin(2 * 3.14159265358979 * c / 4096); printf "%d,%.17g,%.17g\n", c, e, e * 360 / 4096 }}' >"$tmp/lut-x.csv"
+  "$bin/imucal-fit" "$tmp/b.csv" --encoder-lut-x "$tmp/lut-x.csv" --report "$tmp/enc" -q >/dev/null
+  check "fit --encoder-lut-x --report" 0 $?
+  [[ -s "$tmp/enc/encoder_x.png" && -s "$tmp/enc/encoder_x.svg" && ! -e "$tmp/enc/encoder_y.png" ]]
+  check "encoder_x figure (and no encoder_y)" 0 $?
+  # Before: the table's 10.3-count sine, ±0.905°; after: within half a count (0.044°).
+  awk '!/^#/ { if ($2 > b) b = $2; a = ($3 < 0 ? -$3 : $3); if (a > m) m = a } END { exit !(b > 0.90 && b < 0.91 && m <= 0.04395) }' "$tmp/enc/encoder_x.dat"
+  check "encoder curve: before ±0.905°, after ≤ half a count" 0 $?
+  expect_text "the table's checksum in the report" "$tmp/enc/index.html" "$(sha256sum "$tmp/lut-x.csv" | cut -d' ' -f1)"
+
   # Headless Chromium: a copy of index.html with a probe script that records every
   # error (script or resource) and, on load, writes how many images decoded.
   if ! command -v chromium >/dev/null; then
