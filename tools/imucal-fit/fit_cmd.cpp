@@ -18,6 +18,7 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
+#include "report.hpp"
 
 namespace imucal_fit {
 
@@ -26,6 +27,7 @@ namespace {
 struct Args {
   std::vector<std::string> logs;
   std::string output;
+  std::string report;
   std::string truth;
   std::string encoder_lut_x, encoder_lut_y;
   int encoder_harmonics = 0;
@@ -159,6 +161,12 @@ int run_fit(const Args& a) {
     std::fputs(imucal::fit_table(summary).c_str(), stdout);
     if (summary.magnetometer) std::fputs(("\n" + summary.magnetometer->full()).c_str(), stdout);
   }
+  if (!a.report.empty()) {
+    std::vector<std::string> others;
+    for (const auto* p : {&a.encoder_lut_x, &a.encoder_lut_y})
+      if (!p->empty()) others.push_back(*p);
+    if (const int rc = report_for_fit(a.report, a.logs, logs, *result, o, others, a.quiet); rc != cli::kOk) return rc;
+  }
   if (!a.truth.empty()) {
     auto truth = imucal::read_calibration(a.truth);
     if (!truth) {
@@ -241,6 +249,9 @@ Command add_fit_command(CLI::App& parent) {
                   "Magnetometer (comp, fitted when the log has it): local field strength, uT; without it the "
                   "field is normalised to 1")
       ->check(CLI::PositiveNumber);
+  fit->add_option("--report", a->report,
+                  "Write a report folder here: index.html (self-contained), figures as PNG and SVG, their data "
+                  "and gnuplot scripts (needs gnuplot)");
   fit->add_option("--truth", a->truth, "A calibration JSON with the true parameters (simulator): print the errors")
       ->check(CLI::ExistingFile);
   fit->add_option("--format", a->format, "What stdout gets: the parameter table (text) or the calibration JSON")
