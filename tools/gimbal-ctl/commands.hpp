@@ -6,6 +6,7 @@
 
 #include <CLI/CLI.hpp>
 #include <filesystem>
+#include <atomic>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -20,6 +21,9 @@ namespace gimbal_ctl {
 
 // Exit code when the link was lost (after the servos were told to stop).
 inline constexpr int kExitLinkLost = 4;
+// Exit code when the device faulted (the gateway reset, a servo stopped answering)
+// and motion could no longer be trusted (after the servos were told to stop).
+inline constexpr int kExitDeviceFault = 5;
 
 struct Globals {
   std::string device;        // --device (empty: GIMBAL_DEVICE, then the config file)
@@ -29,6 +33,10 @@ struct Globals {
   double max_rate_deg_s = 360.0;
   double link_lost_ms = 100.0;
   std::string sim_config;    // --sim-config for `sim`
+  std::string sim_faults;    // --sim-faults SPEC for `sim` (gimbal/fault_injection.hpp)
+  bool reconnect = false;    // --reconnect: after a lost link or a device fault, reconnect and record on
+  double reconnect_timeout_s = 10.0;
+  int max_reconnects = 10;
   int rt_priority = 20;      // --rt-priority: SCHED_FIFO for the 250 Hz loop (0: off)
   bool quiet = false;
   int verbose = 0;
@@ -58,7 +66,16 @@ class Connection {
   gimbal::Session& session() { return *session_; }
   std::string description;  // for messages and log metadata
 
+  // Closes the session and opens a new one to the same device, retrying until
+  // `timeout_s` (the device node may come back later: a USB re-plug). After a
+  // device fault the link is alive and the gateway is asked again at once; after a
+  // lost link the in-process sim comes back only when its cable is plugged back.
+  // Prints nothing; the error says why the last attempt failed.
+  gimbal::Result<void> reconnect(bool after_device_fault, double timeout_s, const std::atomic<int>& cancel);
+
   std::unique_ptr<gimbal::Session> session_;
+  std::string uri_text;
+  gimbal::SessionOptions session_options;
   struct Sim;
   std::unique_ptr<Sim> sim_;
 };

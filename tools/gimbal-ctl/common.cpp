@@ -6,9 +6,12 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <mutex>
+#include <thread>
 
 #include <fmt/format.h>
 #include <gimbal/device_uri.hpp>
+#include <gimbal/fault_injection.hpp>
 #include <gimbal/memory_pipe.hpp>
 #include <gimbal/zero_store.hpp>
 
@@ -125,6 +128,8 @@ std::optional<Settings> resolve_settings(const Globals& g, bool need_device, int
 struct Connection::Sim {
 #if GIMBAL_CTL_HAVE_SIM
   std::unique_ptr<gimbal::VirtualGimbal> gimbal;
+  std::mutex m;
+  std::unique_ptr<gimbal::ByteStream> replugged;  // the host end of the link after a re-plug
 #endif
   ~Sim() {
 #if GIMBAL_CTL_HAVE_SIM
@@ -141,6 +146,58 @@ Connection::~Connection() {
 }
 Connection::Connection(Connection&&) noexcept = default;
 Connection& Connection::operator=(Connection&&) noexcept = default;
+
+namespace {
+
+// One attempt at the stream of a serial-like device.
+gimbal::Result<std::unique_ptr<gimbal::ByteStream>> open_stream(const gimbal::DeviceUri& uri) {
+  auto st = gimbal::open_byte_stream(uri);
+  if (!st) return std::unexpected(st.error());
+  return std::move(*st);
+}
+
+}  // namespace
+
+gimbal::Result<void> Connection::reconnect(bool after_device_fault, double timeout_s, const std::atomic<int>& cancel) {
+  if (session_) session_->close();
+  session_.reset();
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  auto uri = gimbal::parse_device_uri(uri_text);
+  if (!uri) return std::unexpected(uri.error());
+  gimbal::Error last{gimbal::Errc::timeout, "the device did not come back", "", 0, 0};
+  while (std::chrono::steady_clock::now() < deadline && cancel.load() == 0) {
+    std::unique_ptr<gimbal::ByteStream> stream;
+    if (uri->kind == gimbal::DeviceKind::sim) {
+#if GIMBAL_CTL_HAVE_SIM
+      {
+        std::lock_guard lock(sim_->m);
+        stream = std::move(sim_->replugged);
+      }
+      if (!stream && after_device_fault) {
+        // The link is fine: serve the same gimbal (its state goes on) on a new pipe.
+        sim_->gimbal->stop();
+        auto pipe = gimbal::make_memory_pipe(gimbal::MemoryPipeOptions{});
+        sim_->gimbal->start(std::move(pipe.device));
+        stream = std::move(pipe.host);
+      }
+#endif
+    } else {
+      auto st = open_stream(*uri);
+      if (st) stream = std::move(*st);
+      else last = st.error();
+    }
+    if (stream) {
+      auto session = gimbal::Session::connect(std::move(stream), session_options);
+      if (session) {
+        session_ = std::move(*session);
+        return {};
+      }
+      last = session.error();
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  return std::unexpected(last);
+}
 
 std::optional<Connection> open_connection(const Globals& g, const Settings& s) {
   using gimbal::DeviceKind;
@@ -161,11 +218,17 @@ std::optional<Connection> open_connection(const Globals& g, const Settings& s) {
 
   Connection c;
   c.description = gimbal::to_string(*uri);
+  c.uri_text = s.device;
+  c.session_options = so;
+  if (!g.sim_faults.empty() && uri->kind != DeviceKind::sim) {
+    error("--sim-faults needs --device sim (gimbal-sim --faults plays them on a PTY)");
+    return std::nullopt;
+  }
   std::unique_ptr<gimbal::ByteStream> stream;
   switch (uri->kind) {
     case DeviceKind::serial:
     case DeviceKind::ftdi: {
-      auto st = gimbal::open_byte_stream(*uri);
+      auto st = open_stream(*uri);
       if (!st) {
         error(st.error().what());
         return std::nullopt;
@@ -195,10 +258,31 @@ std::optional<Connection> open_connection(const Globals& g, const Settings& s) {
         }
         vo = *loaded;
       }
+      gimbal::FaultPlan plan;
+      if (!g.sim_faults.empty()) {
+        auto p = gimbal::FaultPlan::parse(g.sim_faults);
+        if (!p) {
+          error("--sim-faults: " + p.error().message);
+          return std::nullopt;
+        }
+        plan = *p;
+      }
       auto pipe = gimbal::make_memory_pipe(gimbal::MemoryPipeOptions{});
       c.sim_ = std::make_unique<Connection::Sim>();
       c.sim_->gimbal = std::make_unique<gimbal::VirtualGimbal>(vo);
-      c.sim_->gimbal->start(std::move(pipe.device));
+      c.sim_->gimbal->schedule_faults(plan);
+      std::unique_ptr<gimbal::ByteStream> device = std::move(pipe.device);
+      if (!plan.link_faults().empty()) {
+        Connection::Sim* sim = c.sim_.get();
+        device = std::make_unique<gimbal::FaultInjectingStream>(
+            std::move(device), plan.link_faults(), [sim]() -> std::unique_ptr<gimbal::ByteStream> {
+              auto p = gimbal::make_memory_pipe(gimbal::MemoryPipeOptions{});
+              std::lock_guard lock(sim->m);
+              sim->replugged = std::move(p.host);
+              return std::move(p.device);
+            });
+      }
+      c.sim_->gimbal->start(std::move(device));
       stream = std::move(pipe.host);
       c.description = "sim (in-process virtual gimbal)";
       break;
@@ -246,10 +330,25 @@ std::string link_text(const gimbal::LinkHealth& h) {
 
 }  // namespace
 
+std::string fault_summary(const std::vector<gimbal::LinkHealth>& sessions, std::uint64_t reconnects) {
+  std::uint64_t corrupt = 0, dropped = 0, discarded = 0, hangups = 0, timeouts = 0, resets = 0, silences = 0;
+  for (const auto& h : sessions) {
+    corrupt += h.decoder.corrupt;
+    dropped += h.decoder.dropped;
+    discarded += h.decoder.bytes_discarded;
+    hangups += h.faults.hangups;
+    timeouts += h.faults.telemetry_timeouts;
+    resets += h.faults.gateway_resets;
+    silences += h.faults.servo_silences;
+  }
+  return fmt::format("faults: {} corrupt frames, {} frames dropped, {} bytes discarded, {} hangups, {} telemetry "
+                     "timeouts, {} gateway resets, {} servo silences; {} reconnects",
+                     corrupt, dropped, discarded, hangups, timeouts, resets, silences, reconnects);
+}
+
 int run_motion(const Globals& g, const Settings& s, const RecordFlags& rec, const MotionJob& job) {
   auto conn = open_connection(g, s);
   if (!conn) return cli::kRuntimeFailure;
-  gimbal::Session& session = conn->session();
   if (const int sig = cli::pending_signal()) return 128 + sig;
 
   std::unique_ptr<gimbal::Recorder> recorder;
@@ -275,67 +374,129 @@ int run_motion(const Globals& g, const Settings& s, const RecordFlags& rec, cons
     return cli::kUsage;
   }
 
-  session.start_receiver();
-  if (recorder) recorder->start(session);
   gimbal::ControlOptions co;
   co.limits = s.limits;
   co.zero = s.zero;
   co.realtime_priority = g.rt_priority;
-  gimbal::Controller controller(session, co);
 
   const bool tty = isatty(STDERR_FILENO) != 0;
   const std::int64_t progress_every = tty ? 250 : 1250;
   info(g, fmt::format("{} on {}{}", job.what, conn->description,
                       job.total_s > 0 ? fmt::format(", {:.1f} s", job.total_s) : std::string(", until Ctrl-C")));
-  auto observer = [&](const gimbal::TickInfo& t, const gimbal::GimbalCommand&) {
-    if (g.quiet || t.tick % progress_every != 0 || t.tick == 0) return;
-    const std::string total = job.total_s > 0 ? fmt::format(" / {:6.1f}", job.total_s) : std::string();
-    const std::string row = job.row_text ? " " + job.row_text(t.tick) : std::string();
-    std::cerr << fmt::format("{}[{:6.1f}{} s]{} | {}", tty ? "\r" : "", t.t_s, total, row, link_text(session.health()))
-              << (tty ? "\x1b[K" : "\n") << std::flush;
-  };
-  const gimbal::RunSummary run = controller.run(job.source, &cli::signal_flag(), observer);
-  if (tty && !g.quiet) std::cerr << "\n";
-
-  const gimbal::LinkHealth health = session.health();
+  // Ticks done in earlier sessions: after a reconnect the job goes on where it stopped.
+  std::int64_t tick_offset = 0;
+  std::vector<gimbal::LinkHealth> healths;
+  std::uint64_t reconnects = 0;
+  gimbal::RunSummary run;
+  gimbal::TickStats timing_total;
   int code = cli::kOk;
   std::string stop_text;
-  switch (run.reason) {
-    case gimbal::StopReason::finished:
-      stop_text = job.limit_is_time ? "time limit reached" : "finished";
-      break;
-    case gimbal::StopReason::time_limit: stop_text = "time limit reached"; break;
-    case gimbal::StopReason::cancelled:
-      code = 128 + cli::pending_signal();
-      stop_text = fmt::format("interrupted by signal {}; servos stopped (rate 0, then hold)", cli::pending_signal());
-      break;
-    case gimbal::StopReason::link_lost:
-      code = kExitLinkLost;
-      stop_text = "LINK LOST: " + run.message + "; stop sent (rate 0)";
-      break;
-    case gimbal::StopReason::limit:
+  for (;;) {
+    gimbal::Session& session = conn->session();
+    session.start_receiver();
+    if (recorder) recorder->start(session);
+    gimbal::Controller controller(session, co);
+    auto observer = [&](const gimbal::TickInfo& t, const gimbal::GimbalCommand&) {
+      const std::int64_t tick = t.tick + tick_offset;
+      if (g.quiet || tick % progress_every != 0 || tick == 0) return;
+      const std::string total = job.total_s > 0 ? fmt::format(" / {:6.1f}", job.total_s) : std::string();
+      const std::string row = job.row_text ? " " + job.row_text(tick) : std::string();
+      std::cerr << fmt::format("{}[{:6.1f}{} s]{} | {}", tty ? "\r" : "", static_cast<double>(tick) / co.tick_rate_hz,
+                               total, row, link_text(session.health()))
+                << (tty ? "\x1b[K" : "\n") << std::flush;
+    };
+    const gimbal::CommandSource source = [&](const gimbal::TickInfo& t) {
+      gimbal::TickInfo shifted = t;
+      shifted.tick += tick_offset;
+      shifted.t_s = static_cast<double>(shifted.tick) / co.tick_rate_hz;
+      return job.source(shifted);
+    };
+    run = controller.run(source, &cli::signal_flag(), observer);
+    if (tty && !g.quiet) std::cerr << "\n";
+    timing_total.ticks += run.timing.ticks;
+    timing_total.late_ticks += run.timing.late_ticks;
+    timing_total.p50_ms = std::max(timing_total.p50_ms, run.timing.p50_ms);
+    timing_total.p99_ms = std::max(timing_total.p99_ms, run.timing.p99_ms);
+    timing_total.max_ms = std::max(timing_total.max_ms, run.timing.max_ms);
+    tick_offset += static_cast<std::int64_t>(run.timing.ticks);
+    healths.push_back(session.health());
+    gimbal::Result<void> stopped = recorder ? recorder->stop() : gimbal::Result<void>{};
+    if (!stopped) {
+      error(stopped.error().what());
       code = cli::kRuntimeFailure;
-      stop_text = "refused a command over the limits: " + run.message;
+    }
+
+    const bool fault = run.reason == gimbal::StopReason::link_lost || run.reason == gimbal::StopReason::device_fault;
+    if (fault) {
+      const bool device = run.reason == gimbal::StopReason::device_fault;
+      const std::string what = device ? "DEVICE FAULT: " + run.message : "LINK LOST: " + run.message;
+      error(fmt::format("{} (at t = {:.2f} s of the job); {}", what, static_cast<double>(tick_offset) / co.tick_rate_hz,
+                        run.safe_stop_done ? "servos stopped (rate 0, then hold)" : "stop sent (rate 0)"));
+      if (recorder) (void)recorder->mark("fault", fmt::format("{}: {}", gimbal::to_string(run.reason), run.message));
+      if (g.reconnect && reconnects < static_cast<std::uint64_t>(g.max_reconnects) && cli::pending_signal() == 0) {
+        info(g, fmt::format("reconnecting to {} (up to {:g} s)...", conn->description, g.reconnect_timeout_s));
+        auto back = conn->reconnect(device, g.reconnect_timeout_s, cli::signal_flag());
+        if (back) {
+          ++reconnects;
+          info(g, fmt::format("reconnected; the job goes on at t = {:.2f} s", static_cast<double>(tick_offset) / co.tick_rate_hz));
+          if (recorder) recorder->begin_gap(fmt::format("reconnected after {}: {}", gimbal::to_string(run.reason), run.message));
+          continue;
+        }
+        error(fmt::format("reconnect failed: {}", back.error().what()));
+      }
+      code = device ? kExitDeviceFault : kExitLinkLost;
+      stop_text.clear();
       break;
+    }
+    switch (run.reason) {
+      case gimbal::StopReason::finished:
+        stop_text = job.limit_is_time ? "time limit reached" : "finished";
+        break;
+      case gimbal::StopReason::time_limit: stop_text = "time limit reached"; break;
+      case gimbal::StopReason::cancelled:
+        code = 128 + cli::pending_signal();
+        stop_text = fmt::format("interrupted by signal {}; servos stopped (rate 0, then hold)", cli::pending_signal());
+        break;
+      case gimbal::StopReason::limit:
+        code = cli::kRuntimeFailure;
+        stop_text = "refused a command over the limits: " + run.message;
+        error(stop_text);
+        stop_text.clear();
+        break;
+      default: break;
+    }
+    break;
   }
-  if (run.reason == gimbal::StopReason::link_lost || run.reason == gimbal::StopReason::limit) error(stop_text);
-  else info(g, stop_text);
+  if (!stop_text.empty()) info(g, stop_text);
   info(g, fmt::format("ticks: {} sent, {} late (> 1 ms), latency p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms ({})",
-                      run.timing.ticks, run.timing.late_ticks, run.timing.p50_ms, run.timing.p99_ms, run.timing.max_ms,
-                      run.realtime ? fmt::format("SCHED_FIFO {}", g.rt_priority) : "normal scheduling"));
+                      timing_total.ticks, timing_total.late_ticks, timing_total.p50_ms, timing_total.p99_ms,
+                      timing_total.max_ms, run.realtime ? fmt::format("SCHED_FIFO {}", g.rt_priority) : "normal scheduling"));
+  std::uint64_t good = 0, corrupt = 0, dropped = 0, samples = 0, unpaired = 0, imu = 0;
+  for (const auto& h : healths) {
+    good += h.decoder.good;
+    corrupt += h.decoder.corrupt;
+    dropped += h.decoder.dropped;
+    samples += h.assembler.samples;
+    unpaired += h.assembler.unpaired_y;
+    imu += h.assembler.imu_samples;
+  }
   info(g, fmt::format("link: {} frames, {} corrupt, {} dropped, {} servo ticks, {} without servo Y, {} IMU samples",
-                      health.decoder.good, health.decoder.corrupt, health.decoder.dropped, health.assembler.samples,
-                      health.assembler.unpaired_y, health.assembler.imu_samples));
+                      good, corrupt, dropped, samples, unpaired, imu));
+  // Always said when anything went wrong, even with -q.
+  const std::string faults = fault_summary(healths, reconnects);
+  if (code == kExitLinkLost || code == kExitDeviceFault || reconnects > 0 || corrupt > 0 || dropped > 0)
+    std::cerr << faults << "\n";
+  else
+    info(g, faults);
   if (recorder) {
-    auto stopped = recorder->stop();
     (void)recorder->mark("stop", std::string(gimbal::to_string(run.reason)));
     auto sum = recorder->close();
-    if (!stopped || !sum) {
-      error(!stopped ? stopped.error().what() : sum.error().what());
+    if (!sum) {
+      error(sum.error().what());
       if (code == cli::kOk) code = cli::kRuntimeFailure;
     } else {
       // Always said, even with -q: it is what the run produced.
-      std::cerr << sum->brief() << "\n";
+      std::cerr << sum->brief() << (sum->gaps > 0 ? fmt::format(", {} gaps marked", sum->gaps) : "") << "\n";
       std::cout << sum->csv_path.string() << "\n";
     }
   }

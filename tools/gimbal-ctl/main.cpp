@@ -34,6 +34,15 @@ int main(int argc, char** argv) {
   app.add_option("--link-lost-ms", g.link_lost_ms, "no telemetry for this long stops the motion")
       ->check(CLI::Range(10.0, 10000.0));
   app.add_option("--sim-config", g.sim_config, "virtual gimbal options (JSON) for --device sim")->type_name("FILE");
+  app.add_option("--sim-faults", g.sim_faults,
+                 "faults the in-process virtual gimbal plays (--device sim), e.g. \"flip@2:3,unplug@4:1.5,reset@8\" "
+                 "(docs/gimbal-ctl.md)")
+      ->type_name("SPEC");
+  app.add_flag("--reconnect", g.reconnect,
+               "after a lost link or a device fault: stop, reconnect, and go on recording into the same log (a "
+               "`# gap:` line marks the gap)");
+  app.add_option("--reconnect-timeout-s", g.reconnect_timeout_s, "how long one reconnect keeps trying")
+      ->check(CLI::Range(0.1, 3600.0));
   app.add_option("--rt-priority", g.rt_priority,
                  "SCHED_FIFO priority of the 250 Hz loop, best effort (needs CAP_SYS_NICE or an rtprio limit); 0: off")
       ->check(CLI::Range(0, 99));
@@ -41,6 +50,7 @@ int main(int argc, char** argv) {
   app.add_flag("-v,--verbose", g.verbose, "more diagnostics on stderr");
   app.footer(cli::exit_codes_help(false, true) +
              "  4  the link was lost (no telemetry for --link-lost-ms, or the device hung up), after a stop was sent\n"
+             "  5  the device faulted (the gateway reset, or a servo stopped answering), after a stop was sent\n"
              "\nExamples:\n"
              "  gimbal-ctl list\n"
              "  gimbal-ctl --device sim status\n"

@@ -65,6 +65,9 @@ Command add_send_command(CLI::App& parent, Globals& g) {
               case gimbal::StopReason::cancelled: return 128 + cli::pending_signal();
               case gimbal::StopReason::link_lost: error("link lost: " + run.message); return kExitLinkLost;
               case gimbal::StopReason::limit: error(run.message); return cli::kRuntimeFailure;
+              case gimbal::StopReason::device_fault:
+                error("device fault: " + run.message + "; stop sent");
+                return kExitDeviceFault;
               default: break;
             }
             if (!reached) {

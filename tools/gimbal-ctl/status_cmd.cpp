@@ -25,7 +25,8 @@ Command add_status_command(CLI::App& parent, Globals& g) {
   app->add_option("--duration-s", duration_s, "how long to watch the link")->check(CLI::Range(0.2, 3600.0));
   app->add_option("--format", format, "text or json")->check(CLI::IsMember({"text", "json"}));
   app->footer(
-      "Exits 0 when telemetry flows, 4 when the link is down, 1 when the device cannot be opened or does not answer.\n"
+      "Exits 0 when telemetry flows, 4 when the link is down, 5 on a device fault (gateway reset, silent servo),\n"
+      "1 when the device cannot be opened or does not answer.\n"
       "\nExamples:\n  gimbal-ctl -d sim status\n  gimbal-ctl -d /dev/ttyUSB0@1000000 status --format json\n");
   return {app, [&g]() -> int {
             int code = 0;
@@ -58,6 +59,12 @@ Command add_status_command(CLI::App& parent, Globals& g) {
               j["frames_corrupt"] = h.decoder.corrupt;
               j["frames_dropped"] = h.decoder.dropped;
               j["since_telemetry_ms"] = h.since_telemetry_s * 1e3;
+              j["faults"] = {{"bytes_discarded", h.decoder.bytes_discarded},
+                             {"hangups", h.faults.hangups},
+                             {"telemetry_timeouts", h.faults.telemetry_timeouts},
+                             {"gateway_resets", h.faults.gateway_resets},
+                             {"servo_silences", h.faults.servo_silences}};
+              if (h.device_fault) j["device_fault"] = h.device_fault->message;
               if (latest) {
                 for (auto [name, sv] : {std::pair{"servo_x", &latest->x}, std::pair{"servo_y", &latest->y}})
                   j[name] = {{"mode", std::string(gimbal::to_string(sv->mode))},
@@ -86,6 +93,11 @@ Command add_status_command(CLI::App& parent, Globals& g) {
                                        h.decoder.good, h.decoder.corrupt, h.decoder.dropped);
               std::cout << fmt::format("servo ticks {:.1f}/s   IMU samples {:.1f}/s\n", h.samples_per_s,
                                        h.imu_samples_per_s);
+              std::cout << fmt::format("faults      {} bytes discarded, {} hangups, {} telemetry timeouts, {} gateway "
+                                       "resets, {} servo silences\n",
+                                       h.decoder.bytes_discarded, h.faults.hangups, h.faults.telemetry_timeouts,
+                                       h.faults.gateway_resets, h.faults.servo_silences);
+              if (h.device_fault) std::cout << fmt::format("DEVICE FAULT {}\n", h.device_fault->message);
               if (latest)
                 for (auto [name, sv] : {std::pair{"servo X", &latest->x}, std::pair{"servo Y", &latest->y}})
                   std::cout << fmt::format("{}     {:>5}  angle {:8.3f} deg  rate {:8.3f} deg/s  current {:.3f} A\n",
@@ -97,7 +109,8 @@ Command add_status_command(CLI::App& parent, Globals& g) {
                                          h.gateway->can_lost_y, h.gateway->can_lost_imu);
             }
             if (const int sig = cli::pending_signal()) return 128 + sig;
-            return h.up ? cli::kOk : kExitLinkLost;
+            if (!h.up) return kExitLinkLost;
+            return h.device_fault ? kExitDeviceFault : cli::kOk;
           }};
 }
 

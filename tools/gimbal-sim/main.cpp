@@ -12,6 +12,7 @@
 #include <system_error>
 #include <thread>
 
+#include <gimbal/fault_injection.hpp>
 #include <gimbal/pty.hpp>
 #include <gimbal/virtual_gimbal.hpp>
 #include <imucal/calibration.hpp>
@@ -27,6 +28,34 @@ imucal::Result<imucal::EncoderLut> load_lut(const std::string& path) {
   return imucal::read_lut_csv(path);
 }
 
+// A PTY as an owned ByteStream, so a re-plug can hand the fault injector a new one.
+class PtyStream final : public gimbal::ByteStream {
+ public:
+  explicit PtyStream(std::unique_ptr<gimbal::Pty> pty) : pty_(std::move(pty)) {}
+  imucal::Result<std::size_t> read(std::span<std::uint8_t> buf, std::int64_t deadline_ns) override {
+    return pty_->master().read(buf, deadline_ns);
+  }
+  imucal::Result<void> write(std::span<const std::uint8_t> data, std::int64_t deadline_ns) override {
+    return pty_->master().write(data, deadline_ns);
+  }
+  void close() noexcept override { pty_->master().close(); }
+  gimbal::ByteStreamStats stats() const override { return pty_->master().stats(); }
+  gimbal::Clock& clock() const override { return pty_->master().clock(); }
+  const std::string& path() const { return pty_->slave_path(); }
+
+ private:
+  std::unique_ptr<gimbal::Pty> pty_;
+};
+
+// Points `link` at `device` (replacing an old symlink).
+bool point_link(const std::string& link, const std::string& device) {
+  std::error_code ec;
+  if (std::filesystem::is_symlink(std::filesystem::symlink_status(link, ec))) std::filesystem::remove(link, ec);
+  std::filesystem::create_symlink(device, link, ec);
+  if (ec) fmt::print(stderr, "gimbal-sim: cannot create the link {}: {}\n", link, ec.message());
+  return !ec;
+}
+
 int fail(const imucal::Error& e) {
   fmt::print(stderr, "gimbal-sim: {}\n", e.what());
   return cli::kRuntimeFailure;
@@ -39,7 +68,7 @@ int main(int argc, char** argv) {
       "gimbal-sim: the virtual gimbal (gateway, two servos, IMU) served on a pseudo-terminal.\n"
       "Prints the device path on stdout (one line), then serves until SIGINT/SIGTERM or --duration-s."};
   app.set_version_flag("--version", std::string("gimbal-sim ") + GIMBALCAL_VERSION);
-  std::string config, truth_out, lut_x, lut_y, link, telemetry;
+  std::string config, truth_out, lut_x, lut_y, link, telemetry, faults;
   std::optional<std::uint32_t> baud;
   std::optional<std::uint64_t> seed;
   std::optional<double> encoder_error_deg, time_offset_ms;
@@ -63,6 +92,11 @@ int main(int argc, char** argv) {
   app.add_option("--duration-s", duration_s, "Stop after this much simulated time, s (0: until a signal)")
       ->check(CLI::Range(0.0, 1e7));
   app.add_option("--link", link, "Also create a symlink here pointing at the device (removed at exit)");
+  app.add_option("--faults", faults,
+                 "Faults to play, e.g. \"garbage@2:64,flip@3:2,unplug@5:1.5,reset@9,silent@12:y\" (seconds since "
+                 "start). An unplug closes the PTY; with an outage a new PTY comes up after it, its path is printed "
+                 "on stdout and --link points at it")
+      ->type_name("SPEC");
   app.add_flag("--print-config", print_config, "Print the effective config as JSON on stdout and exit");
   app.add_flag("-q,--quiet", quiet, "No statistics on stderr at the end");
   app.footer(
@@ -110,30 +144,52 @@ int main(int argc, char** argv) {
     return cli::kOk;
   }
 
+  gimbal::FaultPlan plan;
+  if (!faults.empty()) {
+    auto p = gimbal::FaultPlan::parse(faults);
+    if (!p) {
+      fmt::print(stderr, "gimbal-sim: --faults: {}\n", p.error().message);
+      return cli::kUsage;
+    }
+    plan = std::move(*p);
+  }
+
   gimbal::VirtualGimbal gimbal(o);
+  gimbal.schedule_faults(plan);
   if (!truth_out.empty())
     if (auto w = imucal::write_calibration(truth_out, gimbal.truth()); !w) return fail(w.error());
 
   auto pty = gimbal::Pty::open();
   if (!pty) return fail(pty.error());
   const std::string device = (*pty)->slave_path();
-  if (!link.empty()) {
-    std::error_code ec;
-    if (std::filesystem::is_symlink(std::filesystem::symlink_status(link, ec))) std::filesystem::remove(link, ec);
-    std::filesystem::create_symlink(device, link, ec);
-    if (ec) {
-      fmt::print(stderr, "gimbal-sim: cannot create the link {}: {}\n", link, ec.message());
-      return cli::kRuntimeFailure;
-    }
-  }
+  if (!link.empty() && !point_link(link, device)) return cli::kRuntimeFailure;
   fmt::print("{}\n", device);
   std::fflush(stdout);
+
+  std::unique_ptr<gimbal::ByteStream> served_link = std::make_unique<PtyStream>(std::move(*pty));
+  gimbal::FaultInjectingStream* faulty = nullptr;
+  if (!plan.link_faults().empty()) {
+    // A re-plug: a new PTY (a new /dev/pts/N, as a USB adapter may come back as
+    // another ttyUSB), announced on stdout and behind --link.
+    auto replug = [&link]() -> std::unique_ptr<gimbal::ByteStream> {
+      auto next = gimbal::Pty::open();
+      if (!next) return nullptr;
+      auto stream = std::make_unique<PtyStream>(std::move(*next));
+      if (!link.empty()) point_link(link, stream->path());
+      fmt::print("{}\n", stream->path());
+      std::fflush(stdout);
+      return stream;
+    };
+    auto injector = std::make_unique<gimbal::FaultInjectingStream>(std::move(served_link), plan.link_faults(), replug);
+    faulty = injector.get();
+    served_link = std::move(injector);
+  }
 
   imucal::Result<void> served{};
   std::atomic<bool> done{false};
   std::thread server([&] {
-    served = duration_s > 0 ? gimbal.serve_for((*pty)->master(), static_cast<std::int64_t>(duration_s * 1e9))
-                            : gimbal.serve((*pty)->master());
+    served = duration_s > 0 ? gimbal.serve_for(*served_link, static_cast<std::int64_t>(duration_s * 1e9))
+                            : gimbal.serve(*served_link);
     done = true;
   });
   while (!done.load() && cli::pending_signal() == 0) std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -149,10 +205,20 @@ int main(int argc, char** argv) {
     fmt::print(stderr,
                "gimbal-sim: {:.3f} s simulated, {} ticks ({} late); uplink {} frames, {} bytes, {} frames dropped "
                "(TX buffer), {} bytes lost (nobody reading); downlink {} frames, {} corrupt, {} rejected, {} config "
-               "pulses; {} baud, telemetry {}\n",
+               "pulses; {} baud, telemetry {}{}\n",
                s.sim_time_s, s.ticks, s.late_ticks, s.frames_sent, s.bytes_sent, s.frames_dropped_tx_buffer,
                s.bytes_lost_link_full, s.commands_received, s.corrupt_frames_received, s.rejected_commands,
-               s.config_pulses_seen, s.baud_bps, gimbal::to_string(s.telemetry));
+               s.config_pulses_seen, s.baud_bps, gimbal::to_string(s.telemetry),
+               plan.empty() ? std::string()
+                            : fmt::format("; faults played: {} resets, {} silent servos{}", s.gateway_resets,
+                                          s.servos_silenced,
+                                          faulty ? fmt::format(", {} bytes dropped, {} bits flipped, {} garbage "
+                                                               "bytes, {} unplugs, {} replugs",
+                                                               faulty->counters().bytes_dropped,
+                                                               faulty->counters().bits_flipped,
+                                                               faulty->counters().garbage_bytes,
+                                                               faulty->counters().unplugs, faulty->counters().replugs)
+                                                 : std::string()));
   if (!served) return fail(served.error());
   if (const int sig = cli::pending_signal(); sig != 0) return 128 + sig;
   return cli::kOk;

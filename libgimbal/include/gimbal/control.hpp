@@ -66,6 +66,7 @@ enum class StopReason {
   link_lost,  // no telemetry for link_lost_ms, or the stream failed
   limit,      // a command broke a limit (nothing of it was sent)
   time_limit, // run() was given a duration and it passed
+  device_fault,  // the gateway reset or a servo stopped answering (Session::device_fault)
 };
 GIMBAL_EXPORT std::string_view to_string(StopReason r) noexcept;
 GIMBAL_EXPORT std::optional<StopReason> parse_stop_reason(std::string_view s) noexcept;
@@ -108,8 +109,8 @@ class GIMBAL_EXPORT Controller {
   Result<void> send(const GimbalCommand& c);
 
   // Streams source(tick) at tick_rate_hz on absolute deadlines until it returns
-  // nullopt, `cancel` is set (non-zero), the link is lost, or a command breaks a
-  // limit; then safe_stop(). `cancel` may be nullptr.
+  // nullopt, `cancel` is set (non-zero), the link is lost, the device faults, or a
+  // command breaks a limit; then safe_stop(). `cancel` may be nullptr.
   RunSummary run(const CommandSource& source, const std::atomic<int>* cancel = nullptr,
                  const TickObserver& observer = {});
 

@@ -30,7 +30,10 @@ struct RecorderOptions {
   double rate_hz = 250.0;
   std::string created;  // ISO 8601; empty: now (UTC)
   ZeroOffsets zero;     // subtracted from the recorded angles (and noted in the header)
-  double flush_interval_s = 1.0;  // device time between flushes to the OS
+  // Flushes to the OS (write + fdatasync) after the first row, then whenever this
+  // much device time or wall time passed with rows buffered: a killed recorder
+  // loses at most this much.
+  double flush_interval_s = 1.0;
 
   GIMBAL_EXPORT std::optional<std::string> validate() const;
 };
@@ -40,6 +43,7 @@ struct RecorderSummary {
   double duration_s = 0.0;          // t of the last row
   std::uint64_t imu_fresh_rows = 0;  // rows with a new IMU sample
   std::uint64_t rows_without_y = 0;
+  std::uint64_t gaps = 0;           // `# gap:` lines written
   std::filesystem::path csv_path;
   std::optional<std::filesystem::path> matlab_path;
   std::string brief() const;        // "recorded N rows (S s) to FILE"
@@ -69,6 +73,12 @@ class GIMBAL_EXPORT Recorder {
   Result<void> add(const std::vector<TelemetrySample>& samples);
   // A `# key: value` line between rows (e.g. "stop: link lost").
   Result<void> mark(std::string_view key, std::string_view value);
+  // The recording goes on after an interruption (a reconnect). The next row is
+  // preceded by `# gap: t=A..B s (D s without data): REASON`, A the last row's t,
+  // B the next one's. When the device clock went on, B is its time (the gap shows
+  // in t); when it restarted (a gateway reset, a new session's clock), t goes on
+  // from A by the host time that passed, so t stays monotonic.
+  void begin_gap(std::string_view reason);
 
   // Drains session.take_samples() every 20 ms on a thread until stop().
   void start(Session& session);

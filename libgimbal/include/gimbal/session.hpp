@@ -39,6 +39,23 @@ struct SessionOptions {
   GIMBAL_EXPORT std::optional<std::string> validate() const;
 };
 
+// Faults the session detected, counted once per episode.
+struct SessionFaults {
+  std::uint64_t hangups = 0;             // the stream hung up or failed
+  std::uint64_t telemetry_timeouts = 0;  // no telemetry for link_lost_ms
+  std::uint64_t gateway_resets = 0;      // the gateway clock jumped back (state lost)
+  std::uint64_t servo_silences = 0;      // a servo's frames stopped while the rest flowed
+};
+
+enum class DeviceFaultKind { gateway_reset, servo_silent };
+GIMBAL_EXPORT std::string_view to_string(DeviceFaultKind k) noexcept;
+
+// Motion can no longer be trusted although the link may be alive.
+struct DeviceFault {
+  DeviceFaultKind kind = DeviceFaultKind::gateway_reset;
+  std::string message;
+};
+
 struct LinkHealth {
   bool up = false;                   // telemetry within link_lost_ms and the stream alive
   std::string down_reason;           // why not, when !up
@@ -51,6 +68,8 @@ struct LinkHealth {
   std::uint64_t samples_discarded = 0;  // queue overflow (nobody took them)
   std::uint64_t unknown_frames = 0;     // CRC-valid frames that did not decode
   std::optional<GatewayStatus> gateway;  // the last 1 Hz status
+  SessionFaults faults;
+  std::optional<DeviceFault> device_fault;  // the first one, while it lasts
 };
 
 class GIMBAL_EXPORT Session {
@@ -94,6 +113,10 @@ class GIMBAL_EXPORT Session {
   LinkHealth health() const;
   // Errc::link_lost with the reason when the link is down.
   Result<void> check_link() const;
+  // A gateway reset (its clock went back; telemetry after it is not queued: the
+  // samples would start a new time base) stays until the session ends; a silent
+  // servo (no frame of it for link_lost_ms while others arrive) lasts while it is silent.
+  std::optional<DeviceFault> device_fault() const;
 
   void close() noexcept;
 

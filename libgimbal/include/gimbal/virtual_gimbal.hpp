@@ -26,6 +26,7 @@
 #include <gimbal/byte_stream.hpp>
 #include <gimbal/clock.hpp>
 #include <gimbal/export.hpp>
+#include <gimbal/fault_injection.hpp>
 #include <gimbal/protocol.hpp>
 #include <imucal/calibration.hpp>
 #include <imucal/encoder.hpp>
@@ -153,6 +154,8 @@ struct VirtualGimbalStats {
   std::uint64_t acks_sent = 0;                 // Ack frames generated (ok or not)
   std::uint64_t imu_samples = 0;
   std::uint64_t late_ticks = 0;                // ticks run more than one tick behind their deadline
+  std::uint64_t gateway_resets = 0;            // injected resets played (schedule_faults)
+  std::uint64_t servos_silenced = 0;           // injected silent servos
   std::uint32_t baud_bps = 0;                  // in use
   TelemetryMode telemetry = TelemetryMode::full;
 };
@@ -189,6 +192,9 @@ class GIMBAL_EXPORT VirtualGimbal {
   // noise_sigma (per sensor) and field_base_uT (top level).
   imucal::Calibration truth() const;
   VirtualGimbalStats stats() const;
+  // Device faults of `plan` (reset, silent; link faults are the FaultInjectingStream's)
+  // at their gateway times; replaces a plan given before. Any thread.
+  void schedule_faults(const FaultPlan& plan);
   // The blob the IMU stored at its last successful ImuCalibrationCommit (empty before).
   std::vector<std::uint8_t> imu_calibration_blob() const;
 

@@ -84,13 +84,14 @@ std::string_view to_string(StopReason r) noexcept {
     case StopReason::link_lost: return "link_lost";
     case StopReason::limit: return "limit";
     case StopReason::time_limit: return "time_limit";
+    case StopReason::device_fault: return "device_fault";
   }
   return "?";
 }
 
 std::optional<StopReason> parse_stop_reason(std::string_view s) noexcept {
   for (auto r : {StopReason::finished, StopReason::cancelled, StopReason::link_lost, StopReason::limit,
-                 StopReason::time_limit})
+                 StopReason::time_limit, StopReason::device_fault})
     if (s == to_string(r)) return r;
   return std::nullopt;
 }
@@ -145,6 +146,11 @@ RunSummary Controller::run(const CommandSource& source, const std::atomic<int>* 
     if (auto link = session_.check_link(); !link) {
       out.reason = StopReason::link_lost;
       out.message = link.error().message;
+      break;
+    }
+    if (auto fault = session_.device_fault()) {
+      out.reason = StopReason::device_fault;
+      out.message = fault->message;
       break;
     }
     const TickInfo info{k, static_cast<double>(k) / o_.tick_rate_hz, deadline, latency};

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <ctime>
@@ -104,21 +105,54 @@ struct Recorder::Impl {
   std::thread th;
   std::atomic<bool> stop{false};
   std::optional<imucal::Error> thread_error;
+  using WallClock = std::chrono::steady_clock;
+  WallClock::time_point last_flush_wall = WallClock::now();
+  WallClock::time_point last_row_wall = WallClock::now();
+  bool unflushed = false;
+  std::optional<std::string> gap_reason;
+
+  Result<void> flush() {
+    last_flush_wall = WallClock::now();
+    unflushed = false;
+    return writer.flush();
+  }
 
   Result<void> add(const TelemetrySample& s) {
     if (!std::isfinite(s.t_device_s)) return {};
     if (!t0) t0 = s.t_device_s;
+    const auto now_wall = WallClock::now();
+    if (gap_reason) {
+      const double last_t = sum.rows > 0 ? sum.duration_s : 0.0;
+      const double host_gap_s = std::chrono::duration<double>(now_wall - last_row_wall).count();
+      if (!(s.t_device_s - *t0 > last_t)) t0 = s.t_device_s - (last_t + host_gap_s);
+      const double next_t = s.t_device_s - *t0;
+      if (auto r = writer.write_comment("gap", fmt::format("t={:.6f}..{:.6f} s ({:.3f} s without data): {}", last_t,
+                                                            next_t, next_t - last_t, *gap_reason));
+          !r)
+        return r;
+      ++sum.gaps;
+      gap_reason.reset();
+    }
+    last_row_wall = now_wall;
     const auto row = to_row(s, *t0, o.zero);
     if (auto r = writer.write_row(row); !r) return r;
     ++sum.rows;
+    unflushed = true;
     sum.duration_s = row[0];
     if (s.imu.valid && s.imu.fresh) ++sum.imu_fresh_rows;
     if (!s.y.valid) ++sum.rows_without_y;
-    if (row[0] - last_flush_t >= o.flush_interval_s) {
+    if (sum.rows == 1 || row[0] - last_flush_t >= o.flush_interval_s) {
       last_flush_t = row[0];
-      return writer.flush();
+      return flush();
     }
     return {};
+  }
+
+  // With `m` held: the wall-time rule, for a device clock slower than the wall.
+  Result<void> flush_if_due() {
+    if (!unflushed || closed) return {};
+    if (std::chrono::duration<double>(WallClock::now() - last_flush_wall).count() < o.flush_interval_s) return {};
+    return flush();
   }
 };
 
@@ -169,6 +203,13 @@ Result<void> Recorder::add(const std::vector<TelemetrySample>& samples) {
   return {};
 }
 
+void Recorder::begin_gap(std::string_view reason) {
+  std::lock_guard lock(impl_->m);
+  std::string r(reason);
+  std::replace_if(r.begin(), r.end(), [](char c) { return c == '\r' || c == '\n'; }, ' ');
+  impl_->gap_reason = std::move(r);
+}
+
 Result<void> Recorder::mark(std::string_view key, std::string_view value) {
   std::lock_guard lock(impl_->m);
   if (impl_->closed) throw std::logic_error("Recorder::mark after close()");
@@ -191,6 +232,10 @@ void Recorder::start(Session& session) {
           std::lock_guard lock(impl_->m);
           if (!impl_->thread_error) impl_->thread_error = r.error();
         }
+      }
+      {
+        std::lock_guard lock(impl_->m);
+        if (auto r = impl_->flush_if_due(); !r && !impl_->thread_error) impl_->thread_error = r.error();
       }
       if (!last) std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }

@@ -35,7 +35,10 @@ struct Session::Impl {
   };
 
   Impl(std::unique_ptr<ByteStream> s, const SessionOptions& opts)
-      : stream(std::move(s)), o(opts), clock(stream->clock()), assembler(opts.assembler) {}
+      : stream(std::move(s)), o(opts), clock(stream->clock()), assembler(opts.assembler) {
+    last_telemetry_ns = clock.now_ns();
+    last_servo_ns.fill(last_telemetry_ns);
+  }
 
   std::unique_ptr<ByteStream> stream;
   SessionOptions o;
@@ -55,6 +58,13 @@ struct Session::Impl {
   std::deque<Ack> acks;
   std::optional<GatewayStatus> gw_status;
   std::int64_t last_telemetry_ns = 0;
+  std::array<std::int64_t, 2> last_servo_ns{};
+  std::optional<std::uint32_t> last_t_us;  // raw gateway clock of the last telemetry
+  // Fault bookkeeping is updated by const queries too (episodes are counted when seen).
+  mutable SessionFaults faults;
+  mutable bool in_timeout = false;
+  mutable std::array<bool, 2> silent{false, false};
+  std::optional<DeviceFault> reset_fault;
   bool lost = false;
   std::string lost_reason;
   std::deque<Snapshot> snapshots;
@@ -63,6 +73,52 @@ struct Session::Impl {
   std::thread rx;
   std::atomic<bool> stop{false};
   std::atomic<bool> running{false};
+
+  // Called with `m` held: a gateway clock that steps back by more than jitter is a reset.
+  bool clock_went_back(std::uint32_t t_us) {
+    constexpr std::uint32_t kBackTolerance_us = 50'000;
+    if (last_t_us) {
+      const auto back = static_cast<std::uint32_t>(*last_t_us - t_us);
+      if (back > kBackTolerance_us && back < 0x80000000u) {
+        if (!reset_fault) {
+          ++faults.gateway_resets;
+          reset_fault = DeviceFault{DeviceFaultKind::gateway_reset,
+                                    fmt::format("the gateway reset: its clock went back from {:.3f} s to {:.3f} s",
+                                                *last_t_us * 1e-6, t_us * 1e-6)};
+        }
+        return true;
+      }
+      if (static_cast<std::uint32_t>(t_us - *last_t_us) >= 0x80000000u) return false;  // older frame of this tick
+    }
+    last_t_us = t_us;
+    return false;
+  }
+
+  // Called with `m` held: episodes of telemetry timeout and servo silence.
+  void evaluate(std::int64_t now_ns) const {
+    const std::int64_t limit_ns = o.link_lost_ms * kNsPerMs;
+    const bool timeout = now_ns - last_telemetry_ns > limit_ns;
+    if (timeout && !in_timeout && !lost) ++faults.telemetry_timeouts;
+    in_timeout = timeout;
+    if (timeout || lost || reset_fault || mode == TelemetryMode::off) return;
+    for (std::size_t i = 0; i < 2; ++i) {
+      const bool quiet = now_ns - last_servo_ns[i] > limit_ns;
+      if (quiet && !silent[i]) ++faults.servo_silences;
+      silent[i] = quiet;
+    }
+  }
+
+  std::optional<DeviceFault> device_fault(std::int64_t now_ns) const {
+    if (reset_fault) return reset_fault;
+    evaluate(now_ns);
+    for (std::size_t i = 0; i < 2; ++i)
+      if (silent[i])
+        return DeviceFault{DeviceFaultKind::servo_silent,
+                           fmt::format("servo {} stopped answering: no frame of it for {:.0f} ms (limit {} ms)",
+                                       i == 0 ? "x" : "y", static_cast<double>(now_ns - last_servo_ns[i]) * 1e-6,
+                                       o.link_lost_ms)};
+    return std::nullopt;
+  }
 
   // Called with `m` held.
   void handle(const FrameView& f, std::int64_t now_ns) {
@@ -80,11 +136,17 @@ struct Session::Impl {
             acks.push_back(v);
             if (acks.size() > kRecentAcks) acks.pop_front();
           } else if constexpr (std::is_same_v<T, GatewayStatus>) {
-            gw_status = v;
+            if (!clock_went_back(v.t_gateway_us) && !reset_fault) gw_status = v;
           } else if constexpr (std::is_same_v<T, ServoTelemetry> || std::is_same_v<T, ImuData> ||
                                std::is_same_v<T, ReducedSample>) {
-            assembler.feed(v);
             last_telemetry_ns = now_ns;
+            if (clock_went_back(v.t_gateway_us) || reset_fault) return;  // a new time base: not this session's
+            if constexpr (std::is_same_v<T, ServoTelemetry>) {
+              last_servo_ns[static_cast<std::size_t>(v.servo)] = now_ns;
+            } else if constexpr (std::is_same_v<T, ReducedSample>) {
+              last_servo_ns = {now_ns, now_ns};
+            }
+            assembler.feed(v);
           }
         },
         *msg);
@@ -120,6 +182,7 @@ struct Session::Impl {
       std::unique_lock lock(m);
       if (!got) {
         if (!lost) {
+          ++faults.hangups;
           lost = true;
           lost_reason = got.error().code == Errc::link_lost ? "the link hung up (" + got.error().message + ")"
                                                             : "the link failed (" + got.error().message + ")";
@@ -130,8 +193,11 @@ struct Session::Impl {
       if (*got > 0) {
         decoder.feed(std::span<const std::uint8_t>(buf.data(), *got), [&](const FrameView& f) { handle(f, now_ns); });
         const std::size_t done = collect(now_ns);
+        evaluate(now_ns);
         cv.notify_all();
         if (until_sample && done > 0) return {};
+      } else {
+        evaluate(now_ns);
       }
     }
   }
@@ -184,6 +250,7 @@ struct Session::Impl {
     if (!r && r.error().code == Errc::link_lost) {
       std::lock_guard lock(m);
       if (!lost) {
+        ++faults.hangups;
         lost = true;
         lost_reason = "the link hung up (" + r.error().message + ")";
       }
@@ -234,6 +301,7 @@ Result<std::unique_ptr<Session>> Session::connect(std::unique_ptr<ByteStream> st
   {
     std::lock_guard lock(session->impl_->m);
     session->impl_->last_telemetry_ns = session->impl_->clock.now_ns();
+    session->impl_->last_servo_ns.fill(session->impl_->last_telemetry_ns);
   }
   return session;
 }
@@ -323,6 +391,8 @@ LinkHealth Session::health() const {
   h.samples_discarded = s.discarded;
   h.unknown_frames = s.unknown;
   h.gateway = s.gw_status;
+  h.device_fault = s.device_fault(now_ns);
+  h.faults = s.faults;
   if (s.snapshots.size() >= 2) {
     const auto& a = s.snapshots.front();
     const auto& b = s.snapshots.back();
@@ -346,12 +416,26 @@ Result<void> Session::check_link() const {
   const Impl& s = *impl_;
   const std::int64_t now_ns = s.clock.now_ns();
   std::lock_guard lock(s.m);
+  s.evaluate(now_ns);
   if (s.lost) return imucal::fail(Errc::link_lost, s.lost_reason);
   if (now_ns - s.last_telemetry_ns > s.o.link_lost_ms * kNsPerMs)
     return imucal::fail(Errc::link_lost,
                         fmt::format("no telemetry for {:.0f} ms (limit {} ms)",
                                     static_cast<double>(now_ns - s.last_telemetry_ns) * 1e-6, s.o.link_lost_ms));
   return {};
+}
+
+std::optional<DeviceFault> Session::device_fault() const {
+  std::lock_guard lock(impl_->m);
+  return impl_->device_fault(impl_->clock.now_ns());
+}
+
+std::string_view to_string(DeviceFaultKind k) noexcept {
+  switch (k) {
+    case DeviceFaultKind::gateway_reset: return "gateway_reset";
+    case DeviceFaultKind::servo_silent: return "servo_silent";
+  }
+  return "?";
 }
 
 void Session::close() noexcept {

@@ -238,10 +238,62 @@ std::optional<ServoReference> Gateway::square_wave_value(ServoId s, std::int64_t
   return ServoReference{w.mode, high ? w.max_value : w.min_value};
 }
 
+void Gateway::schedule_faults(const FaultPlan& plan) {
+  faults_ = plan.device_faults().events;
+  std::stable_sort(faults_.begin(), faults_.end(),
+                   [](const FaultEvent& a, const FaultEvent& b) { return a.at_ns < b.at_ns; });
+}
+
+void Gateway::play_faults(std::int64_t t_ns) {
+  while (!faults_.empty() && faults_.front().at_ns <= t_ns) {
+    const FaultEvent e = faults_.front();
+    faults_.erase(faults_.begin());
+    if (e.kind == FaultKind::reset) {
+      reset(t_ns);
+    } else if (e.kind == FaultKind::silent) {
+      const auto i = static_cast<std::size_t>(e.servo);
+      if (!silent_[i]) ++stats_.servos_silenced;
+      silent_[i] = true;
+      servos_[i].set_reference({ControlMode::none, 0});  // a dead node drives nothing: the shaft coasts
+    }
+  }
+}
+
+// A watchdog or brown-out reset: everything the gateway held in RAM starts over;
+// the servo and IMU nodes keep running, and the servos are told to hold.
+void Gateway::reset(std::int64_t t_ns) {
+  ++stats_.gateway_resets;
+  epoch_ns_ = t_ns;
+  have_counter_ = false;
+  config_counter_ = 0;
+  restarts_ = 0;
+  watchdog_hold_ = false;
+  references_ = {};
+  params_ = {};
+  square_wave_.reset();
+  pending_commit_seq_.reset();
+  std::fill(imu_rx_blob_.begin(), imu_rx_blob_.end(), 0);
+  decoder_ = FrameDecoder{};
+  encoder_ = FrameEncoder{};
+  corrupt_seen_ = 0;
+  servo_asm_ = {ServoStateAssembler{ServoId::x}, ServoStateAssembler{ServoId::y}};
+  imu_asm_ = ImuSampleAssembler{};
+  sent_data_set_num_ = 0;
+  tick_index_ = 0;
+  baud_ = o_.baud_bps;
+  telemetry_ = o_.telemetry;
+  pending_link_.reset();
+  tx_.clear();
+  uart_base_ns_ = t_ns;
+  uart_bytes_ = 0;
+  for (ServoId s : {ServoId::x, ServoId::y}) can_to_servo(s, encode_servo_command(s, ServoCommand::hold));
+}
+
 void Gateway::tick() {
   // A tick run late (a loaded host) still happens at its own time: the UART has
   // been drained up to t by the caller, so late ticks cost no extra drops.
   const std::int64_t t = next_tick_ns_;
+  play_faults(t);
 
   if (o_.reference_timeout_ms > 0 && have_counter_ && !watchdog_hold_ && !square_wave_ &&
       t - last_reference_ns_ > std::int64_t{o_.reference_timeout_ms} * 1'000'000) {
@@ -251,7 +303,7 @@ void Gateway::tick() {
   for (ServoId s : {ServoId::x, ServoId::y}) {
     const auto i = static_cast<std::size_t>(s);
     const ServoReference r = square_wave_value(s, t).value_or(references_[i]);
-    can_to_servo(s, encode_servo_reference(s, r));
+    if (!silent_[i]) can_to_servo(s, encode_servo_reference(s, r));
   }
   for (auto& servo : servos_) servo.advance_to(t + lookahead_ns_);
 
@@ -259,6 +311,7 @@ void Gateway::tick() {
   for (ServoId s : {ServoId::x, ServoId::y}) {
     const auto i = static_cast<std::size_t>(s);
     auto frames = encode_servo_state(s, servos_[i].take_sample(t));
+    if (silent_[i]) continue;  // the node's frames never reach the gateway
     for (auto& c : frames) {
       c.t_ns = t;
       if (auto a = servo_asm_[i].push(c)) servo_tm[i] = ServoTelemetry{s, t_us(a->t_first_ns), a->record};
@@ -285,15 +338,17 @@ void Gateway::tick() {
   if (!pending_link_) {
     switch (telemetry_) {
       case TelemetryMode::full:
-        queue(servo_tm[0], t);
-        queue(servo_tm[1], t);
+        if (!silent_[0]) queue(servo_tm[0], t);
+        if (!silent_[1]) queue(servo_tm[1], t);
         queue(imu_tm, t);
         break;
       case TelemetryMode::reduced:
-        if (servo_tm[0].state.sample_seq % 2 == 0) queue(make_reduced_sample(servo_tm[0], servo_tm[1], imu_tm), t);
+        // A reduced sample needs both servos: none while either is silent.
+        if (!silent_[0] && !silent_[1] && servo_tm[0].state.sample_seq % 2 == 0)
+          queue(make_reduced_sample(servo_tm[0], servo_tm[1], imu_tm), t);
         if (tick_index_ % kSlowEveryTicks == 0) {
-          queue(servo_tm[0], t);
-          queue(servo_tm[1], t);
+          if (!silent_[0]) queue(servo_tm[0], t);
+          if (!silent_[1]) queue(servo_tm[1], t);
           queue(imu_tm, t);
         }
         break;

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include <gimbal/can_codec.hpp>
+#include <gimbal/fault_injection.hpp>
 #include <gimbal/frame_codec.hpp>
 #include <gimbal/protocol.hpp>
 #include <gimbal/virtual_gimbal.hpp>
@@ -43,6 +44,8 @@ class Gateway {
   // Link write failures the caller saw (bytes the host never got).
   void count_link_loss(std::uint64_t bytes) noexcept { stats_.bytes_lost_link_full += bytes; }
   void count_late_tick() noexcept { ++stats_.late_ticks; }
+  // Device faults (reset, silent) to play at their gateway times; replaces earlier ones.
+  void schedule_faults(const FaultPlan& plan);
 
  private:
   struct SquareWave {
@@ -60,7 +63,9 @@ class Gateway {
   void can_to_servo(ServoId s, const CanFrame& f);
   void can_to_imu(const CanFrame& f, std::uint8_t uart_seq);
   std::optional<ServoReference> square_wave_value(ServoId s, std::int64_t t_ns);
-  std::uint32_t t_us(std::int64_t t_ns) const { return static_cast<std::uint32_t>(t_ns / 1000); }
+  std::uint32_t t_us(std::int64_t t_ns) const { return static_cast<std::uint32_t>((t_ns - epoch_ns_) / 1000); }
+  void play_faults(std::int64_t t_ns);
+  void reset(std::int64_t t_ns);
 
   const VirtualGimbalOptions& o_;
   std::array<ServoModel, 2> servos_;
@@ -102,6 +107,11 @@ class Gateway {
   std::deque<std::uint8_t> tx_;
   std::int64_t uart_base_ns_ = 0;
   std::int64_t uart_bytes_ = 0;  // bytes started since uart_base_ns_
+
+  // Device faults: the gateway clock restarts at a reset; a silent servo node.
+  std::int64_t epoch_ns_ = 0;
+  std::vector<FaultEvent> faults_;  // by time, not yet played
+  std::array<bool, 2> silent_{false, false};
 
   VirtualGimbalStats stats_{};
 };

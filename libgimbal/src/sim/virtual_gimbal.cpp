@@ -171,6 +171,11 @@ VirtualGimbalStats VirtualGimbal::stats() const {
   return impl_->gateway.stats();
 }
 
+void VirtualGimbal::schedule_faults(const FaultPlan& plan) {
+  std::lock_guard lock(impl_->mutex);
+  impl_->gateway.schedule_faults(plan);
+}
+
 std::vector<std::uint8_t> VirtualGimbal::imu_calibration_blob() const {
   std::lock_guard lock(impl_->mutex);
   return impl_->gateway.imu_blob();
