@@ -48,16 +48,23 @@ struct TickStats {
   std::uint64_t send_failures = 0;
 };
 
-// Collects tick latencies (kept in full: 10 minutes at 250 Hz is 600 kB).
+// Collects tick latencies in constant memory (hours at 250 Hz cost nothing more):
+// 1 µs bins up to 20 ms, the rarer longer ones kept exactly; quantiles are exact
+// to the microsecond.
 class GIMBAL_EXPORT JitterStats {
  public:
+  JitterStats();
   void add(std::int64_t latency_ns, std::int64_t late_threshold_ns);
   TickStats summary() const;
-  void reserve(std::size_t n) { latency_ns_.reserve(n); }
+  void reserve(std::size_t) {}
 
  private:
-  std::vector<std::int64_t> latency_ns_;
-  std::uint64_t late_ = 0;
+  static constexpr std::int64_t kBinNs = 1'000;
+  static constexpr std::size_t kBins = 20'000;
+  std::vector<std::uint32_t> bins_;     // latency / kBinNs, negatives in bin 0
+  std::vector<std::int64_t> long_ns_;   // ≥ kBins · kBinNs
+  std::uint64_t n_ = 0, late_ = 0;
+  std::int64_t max_ns_ = 0;
 };
 
 enum class StopReason {

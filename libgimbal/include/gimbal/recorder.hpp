@@ -14,6 +14,7 @@
 #include <utility>
 #include <vector>
 
+#include <gimbal/clock.hpp>
 #include <gimbal/export.hpp>
 #include <gimbal/servo_command.hpp>
 #include <gimbal/session.hpp>
@@ -34,6 +35,9 @@ struct RecorderOptions {
   // much device time or wall time passed with rows buffered: a killed recorder
   // loses at most this much.
   double flush_interval_s = 1.0;
+  // Host time for the wall-time flush and the length of a gap (not owned; nullptr:
+  // steady_clock()). Give the session's clock in tests on fake time.
+  Clock* clock = nullptr;
 
   GIMBAL_EXPORT std::optional<std::string> validate() const;
 };

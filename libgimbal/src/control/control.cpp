@@ -54,26 +54,40 @@ std::optional<std::string> ControlOptions::validate() const {
   return std::nullopt;
 }
 
+JitterStats::JitterStats() : bins_(kBins, 0) {}
+
 void JitterStats::add(std::int64_t latency_ns, std::int64_t late_threshold_ns) {
-  latency_ns_.push_back(latency_ns);
+  const std::int64_t v = std::max<std::int64_t>(latency_ns, 0);
+  if (n_ == 0 || v > max_ns_) max_ns_ = v;
+  ++n_;
   if (latency_ns > late_threshold_ns) ++late_;
+  if (const auto bin = static_cast<std::size_t>(v / kBinNs); bin < kBins) ++bins_[bin];
+  else long_ns_.push_back(v);
 }
 
 TickStats JitterStats::summary() const {
   TickStats s;
-  s.ticks = latency_ns_.size();
+  s.ticks = n_;
   s.late_ticks = late_;
-  if (latency_ns_.empty()) return s;
-  std::vector<std::int64_t> v = latency_ns_;
+  if (n_ == 0) return s;
+  std::vector<std::int64_t> longs = long_ns_;
+  std::sort(longs.begin(), longs.end());
+  // The k-th smallest latency (0-based), to the bin.
+  auto kth = [&](std::uint64_t k) -> double {
+    std::uint64_t seen = 0;
+    for (std::size_t i = 0; i < kBins; ++i) {
+      seen += bins_[i];
+      if (seen > k) return static_cast<double>(static_cast<std::int64_t>(i) * kBinNs) * 1e-6;
+    }
+    return static_cast<double>(longs[static_cast<std::size_t>(k - seen)]) * 1e-6;
+  };
   auto q = [&](double p) {
-    const auto i = static_cast<std::size_t>(std::ceil(p * static_cast<double>(v.size()))) - 1;
-    const auto k = std::min(i, v.size() - 1);
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-    return static_cast<double>(v[k]) * 1e-6;
+    const auto i = static_cast<std::uint64_t>(std::ceil(p * static_cast<double>(n_))) - 1;
+    return kth(std::min(i, n_ - 1));
   };
   s.p50_ms = q(0.50);
   s.p99_ms = q(0.99);
-  s.max_ms = static_cast<double>(*std::max_element(latency_ns_.begin(), latency_ns_.end())) * 1e-6;
+  s.max_ms = static_cast<double>(max_ns_) * 1e-6;
   return s;
 }
 

@@ -105,14 +105,14 @@ struct Recorder::Impl {
   std::thread th;
   std::atomic<bool> stop{false};
   std::optional<imucal::Error> thread_error;
-  using WallClock = std::chrono::steady_clock;
-  WallClock::time_point last_flush_wall = WallClock::now();
-  WallClock::time_point last_row_wall = WallClock::now();
+  Clock* host = nullptr;
+  std::int64_t last_flush_wall_ns = 0;
+  std::int64_t last_row_wall_ns = 0;
   bool unflushed = false;
   std::optional<std::string> gap_reason;
 
   Result<void> flush() {
-    last_flush_wall = WallClock::now();
+    last_flush_wall_ns = host->now_ns();
     unflushed = false;
     return writer.flush();
   }
@@ -120,10 +120,10 @@ struct Recorder::Impl {
   Result<void> add(const TelemetrySample& s) {
     if (!std::isfinite(s.t_device_s)) return {};
     if (!t0) t0 = s.t_device_s;
-    const auto now_wall = WallClock::now();
+    const std::int64_t now_wall_ns = host->now_ns();
     if (gap_reason) {
       const double last_t = sum.rows > 0 ? sum.duration_s : 0.0;
-      const double host_gap_s = std::chrono::duration<double>(now_wall - last_row_wall).count();
+      const double host_gap_s = static_cast<double>(now_wall_ns - last_row_wall_ns) * 1e-9;
       if (!(s.t_device_s - *t0 > last_t)) t0 = s.t_device_s - (last_t + host_gap_s);
       const double next_t = s.t_device_s - *t0;
       if (auto r = writer.write_comment("gap", fmt::format("t={:.6f}..{:.6f} s ({:.3f} s without data): {}", last_t,
@@ -133,7 +133,7 @@ struct Recorder::Impl {
       ++sum.gaps;
       gap_reason.reset();
     }
-    last_row_wall = now_wall;
+    last_row_wall_ns = now_wall_ns;
     const auto row = to_row(s, *t0, o.zero);
     if (auto r = writer.write_row(row); !r) return r;
     ++sum.rows;
@@ -151,7 +151,7 @@ struct Recorder::Impl {
   // With `m` held: the wall-time rule, for a device clock slower than the wall.
   Result<void> flush_if_due() {
     if (!unflushed || closed) return {};
-    if (std::chrono::duration<double>(WallClock::now() - last_flush_wall).count() < o.flush_interval_s) return {};
+    if (static_cast<double>(host->now_ns() - last_flush_wall_ns) * 1e-9 < o.flush_interval_s) return {};
     return flush();
   }
 };
@@ -167,6 +167,8 @@ Result<std::unique_ptr<Recorder>> Recorder::open(const RecorderOptions& options)
   if (auto e = options.validate()) throw std::invalid_argument("RecorderOptions: " + *e);
   auto impl = std::make_unique<Impl>();
   impl->o = options;
+  impl->host = options.clock ? options.clock : &steady_clock();
+  impl->last_flush_wall_ns = impl->last_row_wall_ns = impl->host->now_ns();
   std::vector<std::pair<std::string, std::string>> meta;
   meta.emplace_back("rate_hz", fmt::format("{:g}", options.rate_hz));
   meta.emplace_back("created", options.created.empty() ? iso8601_utc(std::chrono::system_clock::now()) : options.created);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <functional>
 #include <limits>
 #include <mutex>
 #include <stdexcept>
@@ -33,6 +34,9 @@ struct VirtualGimbal::Impl {
   std::atomic<bool> thread_running{false};
   mutable std::mutex result_mutex;
   imucal::Result<void> result{};
+  // Gateway time where the last serve() stopped: the next one goes on from there
+  // (not from the next tick, which lies up to 4 ms ahead).
+  std::int64_t served_until_ns = 0;
 
   Clock& clock() const { return options.clock ? *options.clock : steady_clock(); }
   imucal::Result<void> serve(ByteStream& link, std::int64_t duration_ns);
@@ -46,11 +50,7 @@ imucal::Result<void> VirtualGimbal::Impl::serve(ByteStream& link, std::int64_t d
   // Block in the link's read when its clock is ours, or both are real; else poll and sleep on ours.
   const bool blocking_read = &link_clk == &clk || (clk.advances_by_itself() && link_clk.advances_by_itself());
 
-  std::int64_t sim0;
-  {
-    std::lock_guard lock(mutex);
-    sim0 = gateway.tick_ns();
-  }
+  const std::int64_t sim0 = served_until_ns;
   const std::int64_t clk0 = clk.now_ns();
   const auto sim_now = [&] { return clk.now_ns() - clk0 + sim0; };
   const std::int64_t end_sim =
@@ -59,6 +59,12 @@ imucal::Result<void> VirtualGimbal::Impl::serve(ByteStream& link, std::int64_t d
   std::vector<std::uint8_t> out;
   std::array<std::uint8_t, 512> in{};
   std::vector<std::uint8_t> backlog;
+  struct Until {  // records where this serve stopped, on every way out
+    Impl& impl;
+    const std::function<std::int64_t()> now;
+    std::int64_t end;
+    ~Until() { impl.served_until_ns = std::max(impl.served_until_ns, std::min(now(), end)); }
+  } until{*this, sim_now, end_sim};
   while (!stop_requested.load()) {
     std::int64_t now = sim_now();
     std::int64_t wake;
