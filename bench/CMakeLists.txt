@@ -11,3 +11,7 @@ foreach(_src ${_benches})
   target_compile_definitions(bench-${_name} PRIVATE GIMBALCAL_SHARED_DATA_DIR="${GIMBALCAL_SHARED_DATA_DIR}")
   gimbalcal_target_defaults(bench-${_name})
 endforeach()
+# The soak shares its run with the slow test (tests/gimbal/soak.hpp).
+if(TARGET bench-soak)
+  target_include_directories(bench-soak PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+endif()

@@ -30,7 +30,7 @@ gimbalcal_test_suite(imucal_tests imucal unit GimbalCal::imucal)
 gimbalcal_test_suite(gimbal_tests gimbal unit GimbalCal::gimbal Threads::Threads)
 gimbalcal_test_suite(system_tests system system GimbalCal::gimbal)
 # Statistical system tests that take more than ~10 s under ASan (CI's sanitizer job skips label `slow`).
-gimbalcal_test_suite(slow_tests slow slow GimbalCal::imucal fmt::fmt)
+gimbalcal_test_suite(slow_tests slow slow GimbalCal::imucal GimbalCal::gimbal fmt::fmt Threads::Threads)
 
 add_subdirectory(fuzz)
 
