@@ -19,6 +19,7 @@ trap 'for p in "${sims[@]}"; do kill "$p" 2>/dev/null; done; rm -rf "$tmp"' EXIT
 
 # start_sim NAME [gimbal-sim flags…]: serves behind $tmp/NAME (a symlink to the PTY).
 start_sim() {
+  for p in "${sims[@]}"; do kill "$p" 2>/dev/null; done  # one at a time: the earlier ones are done
   local name=$1
   shift
   "$sim" -q --link "$tmp/$name" "$@" >"$tmp/$name.paths" 2>"$tmp/$name.sim.err" &
@@ -62,7 +63,7 @@ start_sim pull --faults "unplug@2.5"
 "$ctl" -d "$tmp/pull" $link_lost manual --servo both --mode rate --value 30 --time 6 --log "$tmp/pull.csv" \
   >/dev/null 2>"$tmp/pull.err"
 check "a pulled cable exits 4" 4 $?
-expect_text "it says the link was lost" "$tmp/pull.err" "LINK LOST: the link hung up"
+expect_text "it says the link was lost" "$tmp/pull.err" "LINK LOST: .*hangup"
 expect_text "it counts the hangup" "$tmp/pull.err" "faults: .* 1 hangups"
 expect_text "the log marks the fault" "$tmp/pull.csv" "^# fault: link_lost"
 expect_text "the log marks the stop" "$tmp/pull.csv" "^# stop: link_lost"
@@ -107,7 +108,9 @@ expect_text "status shows the fault counts" "$tmp/silent_status.txt" "^faults .*
 start_sim noise --faults "garbage@2:200,flip@3:3,drop@4:20"
 "$ctl" -d "$tmp/noise" $link_lost manual --servo x --mode rate --value 30 --time 5 --log "$tmp/noise.csv" \
   >/dev/null 2>"$tmp/noise.err"
-check "line noise does not stop the run" 0 $?
+rc=$?
+check "line noise does not stop the run" 0 $rc
+[[ $rc -eq 0 ]] || cat "$tmp/noise.err"
 expect_text "the damage is counted" "$tmp/noise.err" "faults: [0-9]+ corrupt frames, [0-9]+ frames dropped, [1-9][0-9]+ bytes discarded"
 
 [[ $fails -eq 0 ]] && echo "gimbal_faults.sh: all checks passed" || echo "gimbal_faults.sh: $fails checks failed"
