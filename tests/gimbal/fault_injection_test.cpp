@@ -234,6 +234,7 @@ TEST(FaultDetection, GatewayResetIsADeviceFaultWithinATick) {
   EXPECT_EQ(r.health.faults.gateway_resets, 1u);
   ASSERT_TRUE(r.health.device_fault);
   EXPECT_EQ(r.health.device_fault->kind, DeviceFaultKind::gateway_reset);
+  EXPECT_EQ(r.health.decoder.dropped, 0u);  // the new gateway's restarted sequence numbers are not drops
   // Nothing of the new time base reached the queue: every sample is from before 1.5 s.
   EXPECT_LE(r.samples, 1.5 * 250 + 2);
 }

@@ -38,6 +38,7 @@ struct Session::Impl {
       : stream(std::move(s)), o(opts), clock(stream->clock()), assembler(opts.assembler) {
     last_telemetry_ns = clock.now_ns();
     last_servo_ns.fill(last_telemetry_ns);
+    last_seq.fill(-1);
   }
 
   std::unique_ptr<ByteStream> stream;
@@ -65,6 +66,10 @@ struct Session::Impl {
   mutable bool in_timeout = false;
   mutable std::array<bool, 2> silent{false, false};
   std::optional<DeviceFault> reset_fault;
+  // Decoder counts frozen at a reset: the new gateway's sequence numbers start
+  // over, which the decoder would count as drops.
+  std::optional<DecoderStats> decoder_at_reset;
+  std::array<std::int16_t, 256> last_seq;  // per frame type, -1: none yet
   bool lost = false;
   std::string lost_reason;
   std::deque<Snapshot> snapshots;
@@ -122,6 +127,21 @@ struct Session::Impl {
 
   // Called with `m` held.
   void handle(const FrameView& f, std::int64_t now_ns) {
+    const std::int16_t prev_seq = last_seq[f.type];
+    last_seq[f.type] = f.seq;
+    const bool had_reset = reset_fault.has_value();
+    struct FreezeAtReset {  // runs after the frame was handled
+      Impl& s;
+      bool had;
+      std::int16_t prev;
+      std::uint8_t seq;
+      ~FreezeAtReset() {
+        if (had || !s.reset_fault) return;
+        DecoderStats d = s.decoder.stats();
+        if (prev >= 0) d.dropped -= std::min<std::uint64_t>(d.dropped, static_cast<std::uint8_t>(seq - prev - 1));
+        s.decoder_at_reset = d;
+      }
+    } freeze{*this, had_reset, prev_seq, f.seq};
     auto msg = decode_message(f);
     if (!msg) {
       ++unknown;
@@ -386,7 +406,7 @@ LinkHealth Session::health() const {
   std::lock_guard lock(s.m);
   LinkHealth h;
   h.since_telemetry_s = static_cast<double>(now_ns - s.last_telemetry_ns) * 1e-9;
-  h.decoder = s.decoder.stats();
+  h.decoder = s.decoder_at_reset ? *s.decoder_at_reset : s.decoder.stats();
   h.assembler = s.assembler.stats();
   h.samples_discarded = s.discarded;
   h.unknown_frames = s.unknown;
