@@ -48,16 +48,23 @@ struct TickStats {
   std::uint64_t send_failures = 0;
 };
 
-// Collects tick latencies (kept in full: 10 minutes at 250 Hz is 600 kB).
+// Collects tick latencies in constant memory (hours at 250 Hz cost nothing more):
+// 1 µs bins up to 20 ms, the rarer longer ones kept exactly; quantiles are exact
+// to the microsecond.
 class GIMBAL_EXPORT JitterStats {
  public:
+  JitterStats();
   void add(std::int64_t latency_ns, std::int64_t late_threshold_ns);
   TickStats summary() const;
-  void reserve(std::size_t n) { latency_ns_.reserve(n); }
+  void reserve(std::size_t) {}
 
  private:
-  std::vector<std::int64_t> latency_ns_;
-  std::uint64_t late_ = 0;
+  static constexpr std::int64_t kBinNs = 1'000;
+  static constexpr std::size_t kBins = 20'000;
+  std::vector<std::uint32_t> bins_;     // latency / kBinNs, negatives in bin 0
+  std::vector<std::int64_t> long_ns_;   // ≥ kBins · kBinNs
+  std::uint64_t n_ = 0, late_ = 0;
+  std::int64_t max_ns_ = 0;
 };
 
 enum class StopReason {
@@ -66,6 +73,7 @@ enum class StopReason {
   link_lost,  // no telemetry for link_lost_ms, or the stream failed
   limit,      // a command broke a limit (nothing of it was sent)
   time_limit, // run() was given a duration and it passed
+  device_fault,  // the gateway reset or a servo stopped answering (Session::device_fault)
 };
 GIMBAL_EXPORT std::string_view to_string(StopReason r) noexcept;
 GIMBAL_EXPORT std::optional<StopReason> parse_stop_reason(std::string_view s) noexcept;
@@ -108,8 +116,8 @@ class GIMBAL_EXPORT Controller {
   Result<void> send(const GimbalCommand& c);
 
   // Streams source(tick) at tick_rate_hz on absolute deadlines until it returns
-  // nullopt, `cancel` is set (non-zero), the link is lost, or a command breaks a
-  // limit; then safe_stop(). `cancel` may be nullptr.
+  // nullopt, `cancel` is set (non-zero), the link is lost, the device faults, or a
+  // command breaks a limit; then safe_stop(). `cancel` may be nullptr.
   RunSummary run(const CommandSource& source, const std::atomic<int>* cancel = nullptr,
                  const TickObserver& observer = {});
 
