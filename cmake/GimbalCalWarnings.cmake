@@ -4,7 +4,11 @@ function(gimbalcal_target_defaults target)
   if(GIMBALCAL_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
   endif()
-  if(GIMBALCAL_SANITIZE)
+  string(TOLOWER "${GIMBALCAL_SANITIZE}" _sanitize)
+  if(_sanitize STREQUAL "thread")
+    target_compile_options(${target} PRIVATE -fsanitize=thread -fno-omit-frame-pointer)
+    target_link_options(${target} PRIVATE -fsanitize=thread)
+  elseif(GIMBALCAL_SANITIZE)
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
     # GCC 12 reports false maybe-uninitialized warnings inside Eigen's products
     # when instrumented; the uninstrumented -Werror build keeps the check.
@@ -14,7 +18,9 @@ function(gimbalcal_target_defaults target)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
   endif()
   if(GIMBALCAL_BUILD_FUZZERS)
-    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+    # Undefined behaviour aborts, so libFuzzer reports it as a crash like a memory error.
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                           -fno-sanitize-recover=all)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
   endif()
   # clang 16-18 implement what libstdc++ 12's <expected> needs (P0848) but do not
