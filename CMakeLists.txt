@@ -23,7 +23,9 @@ option(GIMBALCAL_INSTALL          "Generate install rules"         ${_gimbalcal_
 option(GIMBALCAL_WITH_SOCKETCAN   "Build the SocketCAN transport"  ON)
 option(GIMBALCAL_WITH_LIBUSB      "Build the libusb gateway enumeration" ON)
 option(GIMBALCAL_WERROR           "Treat warnings as errors"       OFF)
-option(GIMBALCAL_SANITIZE         "Build with AddressSanitizer + UBSan" OFF)
+# OFF; ON or address: AddressSanitizer + UBSan; thread: ThreadSanitizer (the threaded parts' tests).
+set(GIMBALCAL_SANITIZE OFF CACHE STRING "Sanitizers: OFF, ON (= address: ASan+UBSan) or thread (TSan)")
+set_property(CACHE GIMBALCAL_SANITIZE PROPERTY STRINGS OFF ON address thread)
 option(GIMBALCAL_BUILD_FUZZERS    "Build libFuzzer targets (clang; instruments every target)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)

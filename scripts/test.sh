@@ -1,33 +1,61 @@
 #!/usr/bin/env bash
-# Installs what is missing, builds with warnings as errors, runs every test;
-# then builds again with AddressSanitizer + UBSan and runs the tests there too.
-# With --fuzz, finally runs each libFuzzer target for a bounded time (clang-16 build;
-# not yet part of CI: its full build has not been verified on a clean machine).
-# Usage: scripts/test.sh [--no-sanitize] [--fuzz]
+# Installs what is missing, builds with warnings as errors, runs every test; then
+# builds again with AddressSanitizer + UBSan and runs the tests there too; then a
+# small ThreadSanitizer build runs the threaded parts' tests (ctest label `threads`);
+# finally each libFuzzer target runs for a bounded time (scripts/fuzz.sh, clang 16).
+# Prints the time of each stage at the end.
+# Usage: scripts/test.sh [--no-sanitize] [--no-tsan] [--no-fuzz] [--fuzz-seconds N]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-sanitize=1 fuzz=0
-for a in "$@"; do
-  case $a in
+sanitize=1 tsan=1 fuzz=1 fuzz_secs=25
+while [[ $# -gt 0 ]]; do
+  case $1 in
     --no-sanitize) sanitize=0 ;;
-    --fuzz) fuzz=1 ;;
-    *) echo "test.sh: unknown option $a" >&2; exit 2 ;;
+    --no-tsan) tsan=0 ;;
+    --no-fuzz) fuzz=0 ;;
+    --fuzz) fuzz=1 ;;  # the default; kept for old command lines
+    --fuzz-seconds) fuzz_secs=$2; shift ;;
+    *) echo "test.sh: unknown option $1" >&2; exit 2 ;;
   esac
+  shift
 done
 
+times=()
+stage_start=$SECONDS
+stage_done() { times+=("$(printf '%-28s %4d s' "$1" $((SECONDS - stage_start)))"); stage_start=$SECONDS; }
+report() { [[ ${#times[@]} -gt 0 ]] && printf 'test.sh: stage times\n' && printf '  %s\n' "${times[@]}"; }
+trap report EXIT
+
 scripts/install-deps.sh --test
+stage_done "install-deps"
 
 jobs=$(nproc)
 scripts/build.sh build -DCMAKE_BUILD_TYPE=RelWithDebInfo -DGIMBALCAL_WERROR=ON
+stage_done "build (GCC, -Werror)"
 ctest --test-dir build --output-on-failure --parallel "$jobs" --timeout 600
+stage_done "ctest"
 
 if [[ $sanitize -eq 1 ]]; then
   scripts/build.sh build-asan -DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-g -O1" -DGIMBALCAL_WERROR=ON -DGIMBALCAL_SANITIZE=ON \
     -DGIMBALCAL_BUILD_BENCHMARKS=OFF -DGIMBALCAL_BUILD_EXAMPLES=OFF
+  stage_done "build (ASan+UBSan)"
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     ctest --test-dir build-asan --output-on-failure --parallel "$jobs" --timeout 900 --label-exclude slow
+  stage_done "ctest (ASan+UBSan)"
+fi
+
+if [[ $tsan -eq 1 ]]; then
+  # Only what the `threads` tests run: the gimbal unit tests and the two tools of the CLI tests.
+  cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-g -O1" -DGIMBALCAL_WERROR=ON \
+    -DGIMBALCAL_SANITIZE=thread -DGIMBALCAL_BUILD_BENCHMARKS=OFF -DGIMBALCAL_BUILD_EXAMPLES=OFF -DGIMBALCAL_INSTALL=OFF >/dev/null
+  cmake --build build-tsan --parallel "$jobs" --target gimbal_tests gimbal-ctl gimbal-sim
+  stage_done "build (TSan, threaded parts)"
+  TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
+    ctest --test-dir build-tsan --output-on-failure --parallel "$jobs" --timeout 900 --label-regex threads
+  stage_done "ctest (TSan, label threads)"
 fi
 
 if [[ $fuzz -eq 1 ]]; then
-  scripts/fuzz.sh 15
+  scripts/fuzz.sh "$fuzz_secs"
+  stage_done "fuzz (build + 4 x ${fuzz_secs} s)"
 fi

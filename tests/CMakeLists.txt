@@ -23,10 +23,22 @@ function(gimbalcal_test_suite name dir label)
   add_executable(${name} ${_srcs})
   target_link_libraries(${name} PRIVATE ${ARGN} gimbalcal_testsupport GTest::gtest GTest::gmock GTest::gtest_main)
   gimbalcal_target_defaults(${name})
-  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+  if(name STREQUAL "gimbal_tests")
+    gtest_discover_tests(${name} TEST_FILTER "-${GIMBALCAL_THREADED_SUITES}"
+                         PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+    gtest_discover_tests(${name} TEST_FILTER "${GIMBALCAL_THREADED_SUITES}"
+                         PROPERTIES LABELS "${label};threads" DISCOVERY_TIMEOUT 60)
+  else()
+    gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+  endif()
 endfunction()
 
 gimbalcal_test_suite(imucal_tests imucal unit GimbalCal::imucal)
+# The suites that run more than one thread (the virtual gimbal's background thread, the
+# session's reader, the recorder's writer, PTYs and blocking links) also carry the label
+# `threads`: the ThreadSanitizer build (GIMBALCAL_SANITIZE=thread) runs exactly these.
+set(GIMBALCAL_THREADED_SUITES
+    "VirtualGimbal*:Session*:Controller*:Recorder*:SerialPort*:Pty*:MemoryPipe*:MemoryCanBus*:ByteStreamContract*:FrameBusContract*:SteadyClock*:FakeClock*")
 gimbalcal_test_suite(gimbal_tests gimbal unit GimbalCal::gimbal Threads::Threads)
 gimbalcal_test_suite(system_tests system system GimbalCal::gimbal)
 # Statistical system tests that take more than ~10 s under ASan (CI's sanitizer job skips label `slow`).
@@ -41,6 +53,10 @@ if(GIMBALCAL_BUILD_TOOLS)
     get_filename_component(_n ${_t} NAME_WE)
     add_test(NAME cli.${_n} COMMAND bash ${_t} ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
     set_tests_properties(cli.${_n} PROPERTIES LABELS system TIMEOUT 300)
+    if(_n STREQUAL "gimbal_ctl" OR _n STREQUAL "gimbal_sim")
+      # gimbal-ctl's streaming loop over the in-process gimbal and gimbal-sim's server thread.
+      set_tests_properties(cli.${_n} PROPERTIES LABELS "system;threads")
+    endif()
     if(_n STREQUAL "end_to_end")
       # A minute of real time over a PTY: not repeated under the sanitizers.
       set_tests_properties(cli.${_n} PROPERTIES LABELS "system;slow")
