@@ -13,5 +13,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     auto again = imucal::parse_run_log(imucal::format_run_log(*log), "again.csv", {.unwrap_angles = false});
     if (!again || again->rows() != log->rows() || again->columns() != log->columns()) __builtin_trap();
   }
+  // The checks the calibration tools ask for: refusals stay parse errors at a line.
+  imucal::ReadLogOptions strict;
+  strict.required_columns = {"t", "x_angle_meas"};
+  strict.require_increasing_time = true;
+  auto checked = imucal::parse_run_log(text, "fuzz.csv", strict, &report);
+  if (checked && (!log || checked->rows() != log->rows())) __builtin_trap();
+  if (!checked && (checked.error().code != imucal::Errc::parse_error || checked.error().file != "fuzz.csv"))
+    __builtin_trap();
   return 0;
 }

@@ -39,7 +39,8 @@ int main(int argc, char** argv) {
   double from_s = -std::numeric_limits<double>::infinity(), to_s = std::numeric_limits<double>::infinity();
   bool full = false;
   app.add_option("RUN", run_path, "run log (CSV, log-format.md) of one axis turning at a constant rate")
-      ->required();
+      ->required()
+      ->check(CLI::ExistingFile);
   app.add_option("--axis", axis, "which servo: x (outer) or y (inner)")->required()->check(CLI::IsMember({"x", "y"}));
   app.add_option("--estimator", estimator_name,
                  "seed (the 2013 procedure), fourier (all samples, robust) or both; with both the\n"
@@ -79,6 +80,8 @@ int main(int argc, char** argv) {
 
   imucal::ReadLogOptions read_options;
   read_options.unwrap_angles = false;  // the estimators unwrap, and must see the raw readings
+  read_options.required_columns = {"t", axis + "_angle_meas"};
+  read_options.require_increasing_time = true;
   auto log = imucal::read_run_log(run_path, read_options);
   if (!log) return runtime_error(log.error());
   const std::string angle_column = axis + "_angle_meas";

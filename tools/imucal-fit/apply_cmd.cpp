@@ -24,12 +24,12 @@ struct Args {
 };
 
 int run_apply(const Args& a) {
-  auto cal = imucal::read_calibration(a.calibration);
+  auto cal = read_si_calibration(a.calibration);
   if (!cal) {
     fmt::print(stderr, "imucal-fit: {}\n", cal.error().what());
     return cli::kRuntimeFailure;
   }
-  auto log = imucal::read_run_log(a.run);
+  auto log = read_gimbal_run(a.run);
   if (!log) {
     fmt::print(stderr, "imucal-fit: {}\n", log.error().what());
     return cli::kRuntimeFailure;

@@ -4,6 +4,9 @@
 
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <imucal/calibration.hpp>
+#include <imucal/run_log.hpp>
+#include <string>
 
 namespace imucal_fit {
 
@@ -18,5 +21,14 @@ Command add_apply_command(CLI::App& parent);
 Command add_static_command(CLI::App& parent);
 Command add_mag_command(CLI::App& parent);
 Command add_noise_command(CLI::App& parent);
+
+// Reads a run log as fit, validate and apply need it: columns t, x_angle_meas and
+// y_angle_meas, t increasing, at least one gyroscope or accelerometer. Every refusal
+// names FILE:LINE and what was expected.
+imucal::Result<imucal::RunLog> read_gimbal_run(const std::string& path, imucal::ReadLogReport* report = nullptr);
+
+// Reads a calibration for validate and apply: its gyroscopes and accelerometers must map
+// into SI (the reference is in SI), else a refusal naming the file and the key.
+imucal::Result<imucal::Calibration> read_si_calibration(const std::string& path);
 
 }  // namespace imucal_fit

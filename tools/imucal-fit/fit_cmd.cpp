@@ -76,7 +76,7 @@ int run_fit(const Args& a) {
   std::vector<imucal::RunLog> logs;
   for (const auto& path : a.logs) {
     imucal::ReadLogReport report;
-    auto log = imucal::read_run_log(path, {}, &report);
+    auto log = read_gimbal_run(path, &report);
     if (!log) {
       fmt::print(stderr, "imucal-fit: {}\n", log.error().what());
       return cli::kRuntimeFailure;
@@ -132,9 +132,39 @@ int run_fit(const Args& a) {
 
 }  // namespace
 
+imucal::Result<imucal::RunLog> read_gimbal_run(const std::string& path, imucal::ReadLogReport* report) {
+  imucal::ReadLogOptions o;
+  o.required_columns = {"t", "x_angle_meas", "y_angle_meas"};
+  o.require_increasing_time = true;
+  imucal::ReadLogReport local;
+  if (!report) report = &local;
+  auto log = imucal::read_run_log(path, o, report);
+  if (log && log->sensors().empty())
+    return imucal::fail(imucal::Errc::invalid_data,
+                        "no sensor columns in the header (expected e.g. gyr1_x, gyr1_y, gyr1_z or acc1_x, acc1_y, "
+                        "acc1_z; log-format.md)",
+                        path, report->header_line);
+  return log;
+}
+
+imucal::Result<imucal::Calibration> read_si_calibration(const std::string& path) {
+  auto cal = imucal::read_calibration(path);
+  if (!cal) return cal;
+  for (const auto& [name, s] : cal->sensors)
+    if (s.kind != imucal::SensorKind::mag && s.unit != imucal::si_unit(s.kind))
+      return imucal::fail(imucal::Errc::invalid_data,
+                          fmt::format("sensors.{}.unit: expected \"{}\" (matrix and offset map raw counts to SI), got "
+                                      "\"{}\"",
+                                      name, imucal::si_unit(s.kind), s.unit),
+                          path);
+  return cal;
+}
+
 Command add_fit_command(CLI::App& parent) {
   auto a = std::make_shared<Args>();
   auto* fit = parent.add_subcommand("fit", "Fit every sensor in a run log (the default subcommand)");
+  // An unknown option's value must not be taken for a log ("File does not exist: affine").
+  fit->validate_positionals();
   fit->add_option("logs", a->logs,
                   "Run log(s) in the gimbal-log/1 CSV format; several runs of one IMU are fitted together "
                   "(shared parameters and tilt, one time offset per log)")

@@ -39,7 +39,7 @@ std::string json_errors(const imucal::ValidationSummary& v) {
 }
 
 int run_validate(const Args& a) {
-  auto cal = imucal::read_calibration(a.calibration);
+  auto cal = read_si_calibration(a.calibration);
   if (!cal) {
     fmt::print(stderr, "imucal-fit: {}\n", cal.error().what());
     return cli::kRuntimeFailure;
@@ -52,7 +52,7 @@ int run_validate(const Args& a) {
   for (const auto& [label, path] : {std::pair<std::string, std::string>{"validation run", a.run},
                                     std::pair<std::string, std::string>{"fit run", a.fit_run}}) {
     if (path.empty()) continue;
-    auto log = imucal::read_run_log(path);
+    auto log = read_gimbal_run(path);
     if (!log) {
       fmt::print(stderr, "imucal-fit: {}\n", log.error().what());
       return cli::kRuntimeFailure;

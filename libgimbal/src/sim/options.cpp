@@ -1,6 +1,7 @@
 // VirtualGimbalOptions: validation and the JSON config (docs/virtual-gimbal.md).
 // nlohmann-json stays in this file.
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -314,7 +315,24 @@ imucal::Result<VirtualGimbalOptions> VirtualGimbalOptions::from_json(std::string
   try {
     j = json::parse(text);
   } catch (const json::parse_error& e) {
-    return imucal::fail(imucal::Errc::parse_error, e.what(), file);
+    // As the calibration reader says it: file:line:column: invalid JSON: reason.
+    std::size_t line = 1, column = 1;
+    const std::size_t stop = std::min<std::size_t>(e.byte ? e.byte - 1 : 0, text.size());
+    for (std::size_t i = 0; i < stop; ++i) {
+      if (text[i] == '\n') {
+        ++line;
+        column = 1;
+      } else {
+        ++column;
+      }
+    }
+    std::string what = e.what();
+    if (auto p = what.find(": ", what.find("column")); p != std::string::npos) what = what.substr(p + 2);
+    return imucal::fail(imucal::Errc::parse_error, "invalid JSON: " + what, file, line, column);
+  } catch (const json::exception& e) {  // out_of_range 406: a number too large for a double
+    std::string what = e.what();
+    if (auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
+    return imucal::fail(imucal::Errc::parse_error, "invalid JSON: " + what, file);
   }
   try {
     Reader r(j, "");

@@ -79,10 +79,17 @@ class IMUCAL_EXPORT RunLog {
 struct ReadLogOptions {
   // Unwrap x_angle_meas / y_angle_meas (the encoder may wrap to [0,360) or [-180,180)).
   bool unwrap_angles = true;
+  // Columns the caller cannot do without: a header lacking one is a parse error at
+  // the header line that names the missing column and the columns the file has.
+  std::vector<std::string> required_columns;
+  // log-format.md: `t` is monotonic. When set, a row whose t is not above the previous
+  // row's is a parse error at its line (rows with an empty t are not compared).
+  bool require_increasing_time = false;
 };
 
 struct ReadLogReport {
   std::size_t lines_read = 0;  // physical lines in the file
+  std::size_t header_line = 0;  // 1-based line of the column names
   std::vector<std::string> warnings;  // e.g. "run.csv:15002: truncated last line skipped"
 };
 

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include <imucal/kinematics.hpp>
+#include <imucal/sensors.hpp>
 #include <imucal/validation.hpp>
 
 #include "reference_eval.hpp"
@@ -47,6 +48,13 @@ Result<std::vector<Chosen>> choose(const Calibration& c, const RunLog& log, cons
       out.push_back({n, &it->second});
     }
   }
+  // The reference is in SI: a calibration mapping into other units would be compared
+  // against the wrong numbers without a word.
+  for (const auto& ch : out)
+    if (ch.cal->unit != si_unit(ch.cal->kind))
+      return fail(Errc::invalid_data, "sensors." + ch.name + ".unit: \"" + ch.cal->unit + "\" cannot be checked against "
+                                          "the gimbal's reference, which is in " + std::string(si_unit(ch.cal->kind)) +
+                                          " (matrix and offset must map raw counts to SI)");
   return out;
 }
 

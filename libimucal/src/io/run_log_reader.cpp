@@ -76,6 +76,7 @@ class Reader {
     if (report_) report_->warnings.push_back(name_ + ":" + std::to_string(line) + ": " + message);
   }
   Result<void> parse_header(const Line& line);
+  Result<void> check_required(std::size_t header_line) const;
   enum class RowStatus { ok, bad_number, too_few_fields, too_many_fields };
   // Parses one data line into row_; on failure sets message_ (without position).
   RowStatus parse_row(std::string_view line);
@@ -108,6 +109,29 @@ bool Reader::next_line(Line& line) {
   line.next = nl ? end + 1 : end;
   pos_ = line.next;
   return true;
+}
+
+std::string number_text(double v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+Result<void> Reader::check_required(std::size_t header_line) const {
+  for (const auto& want : options_.required_columns) {
+    if (std::find(names_.begin(), names_.end(), want) != names_.end()) continue;
+    std::string have;
+    for (std::size_t i = 0; i < names_.size() && i < 8; ++i) {
+      const std::string q = quote(names_[i]);  // binary garbage: control bytes shown as '?'
+      have += (i ? ", " : "") + q.substr(1, q.size() - 2);
+    }
+    if (names_.size() > 8) have += ", ... (" + std::to_string(names_.size()) + " columns)";
+    std::string needed;
+    for (const auto& r : options_.required_columns) needed += (needed.empty() ? "" : ", ") + r;
+    return error(header_line, "no column '" + want + "' in the header (needed: " + needed + "; the header has: " +
+                                  have + ")");
+  }
+  return {};
 }
 
 Result<void> Reader::parse_header(const Line& line) {
@@ -204,9 +228,17 @@ Result<RunLog> Reader::run() {
     }
     if (auto r = parse_header(line); !r) return std::unexpected(r.error());
     have_header = true;
+    if (report_) report_->header_line = line.number;
+    if (auto r = check_required(line.number); !r) return std::unexpected(r.error());
     break;
   }
   if (!have_header) return error(0, "no header line (only comments)");
+  const auto t_it = std::find(names_.begin(), names_.end(), "t");
+  const std::size_t t_col = options_.require_increasing_time && t_it != names_.end()
+                                ? static_cast<std::size_t>(t_it - names_.begin())
+                                : names_.size();
+  double last_t = -std::numeric_limits<double>::infinity();
+  std::size_t last_t_line = 0;
 
   const std::size_t n = names_.size();
   const std::size_t estimate =
@@ -241,6 +273,14 @@ Result<RunLog> Reader::run() {
         break;
       }
       return error(line.number, std::move(message_));
+    }
+    if (t_col < n && !std::isnan(row_[t_col])) {
+      if (!(row_[t_col] > last_t))
+        return error(line.number, "column " + std::to_string(t_col + 1) + " (t): time must increase, got " +
+                                      number_text(row_[t_col]) + " s after " + number_text(last_t) +
+                                      " s on line " + std::to_string(last_t_line));
+      last_t = row_[t_col];
+      last_t_line = line.number;
     }
     for (std::size_t c = 0; c < n; ++c) data_[c].push_back(row_[c]);
     ++rows;
