@@ -50,7 +50,7 @@ if [[ $tsan -eq 1 ]]; then
     -DGIMBALCAL_SANITIZE=thread -DGIMBALCAL_BUILD_BENCHMARKS=OFF -DGIMBALCAL_BUILD_EXAMPLES=OFF -DGIMBALCAL_INSTALL=OFF >/dev/null
   cmake --build build-tsan --parallel "$jobs" --target gimbal_tests gimbal-ctl gimbal-sim
   stage_done "build (TSan, threaded parts)"
-  TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
+  TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 GIMBALCAL_TEST_SLOW=1 \
     ctest --test-dir build-tsan --output-on-failure --parallel "$jobs" --timeout 900 --label-regex threads
   stage_done "ctest (TSan, label threads)"
 fi

@@ -26,8 +26,10 @@ function(gimbalcal_test_suite name dir label)
   if(name STREQUAL "gimbal_tests")
     gtest_discover_tests(${name} TEST_FILTER "-${GIMBALCAL_THREADED_SUITES}"
                          PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+    # One label (gtest_discover_tests flattens a list): ctest -L matches by regex, so
+    # both `-L unit` and `-L threads` select these.
     gtest_discover_tests(${name} TEST_FILTER "${GIMBALCAL_THREADED_SUITES}"
-                         PROPERTIES LABELS "${label};threads" DISCOVERY_TIMEOUT 60)
+                         PROPERTIES LABELS "${label}_threads" DISCOVERY_TIMEOUT 60)
   else()
     gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
   endif()
@@ -36,7 +38,7 @@ endfunction()
 gimbalcal_test_suite(imucal_tests imucal unit GimbalCal::imucal)
 # The suites that run more than one thread (the virtual gimbal's background thread, the
 # session's reader, the recorder's writer, PTYs and blocking links) also carry the label
-# `threads`: the ThreadSanitizer build (GIMBALCAL_SANITIZE=thread) runs exactly these.
+# `unit_threads`: the ThreadSanitizer build (GIMBALCAL_SANITIZE=thread) runs exactly these.
 set(GIMBALCAL_THREADED_SUITES
     "VirtualGimbal*:Session*:Controller*:Recorder*:SerialPort*:Pty*:MemoryPipe*:MemoryCanBus*:ByteStreamContract*:FrameBusContract*:SteadyClock*:FakeClock*")
 gimbalcal_test_suite(gimbal_tests gimbal unit GimbalCal::gimbal Threads::Threads)

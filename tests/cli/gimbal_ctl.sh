@@ -112,7 +112,9 @@ if "$ctl" -d sim status >"$tmp/status.txt" 2>"$tmp/status.err"; then
   check "manual --time ends by itself" 0 $?
   rows=$(grep -vc '^#' "$tmp/timed.csv")
   # 1 s of motion, then the safe stop (0.3 s at rate 0, 0.1 s hold): 1.4 s at 250 Hz.
-  [[ $rows -ge 330 && $rows -le 380 ]]
+  # Under ThreadSanitizer (GIMBALCAL_TEST_SLOW=1, 5-15x slower) late ticks add rows.
+  max_rows=380; [[ ${GIMBALCAL_TEST_SLOW:-0} == 1 ]] && max_rows=480
+  [[ $rows -ge 330 && $rows -le $max_rows ]]
   check "1 s at 250 Hz plus the stop is about 350 rows ($rows lines)" 0 $?
 
   (cd "$tmp" && "$ctl" -d sim -q $GIMBAL_CTL_TEST_LINK chirp --servo y --mode angle --min 35 --max 45 --period-start-s 0.5 \
