@@ -10,7 +10,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   auto log = imucal::parse_run_log(text, "fuzz.csv", {}, &report);
   if (log) {
     // What was read must survive the exact writer and read back to the same shape.
-    auto again = imucal::parse_run_log(imucal::format_run_log(*log), "again.csv", {.unwrap_angles = false});
+    imucal::ReadLogOptions raw;
+    raw.unwrap_angles = false;
+    auto again = imucal::parse_run_log(imucal::format_run_log(*log), "again.csv", raw);
     if (!again || again->rows() != log->rows() || again->columns() != log->columns()) __builtin_trap();
   }
   // The checks the calibration tools ask for: refusals stay parse errors at a line.
