@@ -4,6 +4,9 @@
 
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <imucal/calibration.hpp>
+#include <imucal/run_log.hpp>
+#include <string>
 
 namespace imucal_fit {
 
@@ -22,5 +25,14 @@ Command add_export_command(CLI::App& parent);
 
 // The command line as typed, for reports (report.cpp).
 void set_command_line(int argc, char** argv);
+
+// Reads a run log as fit, validate and apply need it: columns t, x_angle_meas and
+// y_angle_meas, t increasing, at least one gyroscope or accelerometer. Every refusal
+// names FILE:LINE and what was expected.
+imucal::Result<imucal::RunLog> read_gimbal_run(const std::string& path, imucal::ReadLogReport* report = nullptr);
+
+// Reads a calibration for validate and apply: its gyroscopes and accelerometers must map
+// into SI (the reference is in SI), else a refusal naming the file and the key.
+imucal::Result<imucal::Calibration> read_si_calibration(const std::string& path);
 
 }  // namespace imucal_fit
