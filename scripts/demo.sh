@@ -26,4 +26,6 @@ echo "virtual gimbal on $device" >&2
 # lost (the real gateway gets the default 100 ms), so a busy machine does not end the demo.
 "$bin/gimbal-ctl" --device "$device" --zero-file none --link-lost-ms 500 run "$profile" \
   --log "$out/run.csv" --matlab "$out/run.m" >/dev/null
-"$bin/imucal-fit" "$out/run.csv" -o "$out/calibration.json" --truth "$out/truth.json"
+# --field-ut: the virtual gimbal's Earth field, |(20, 0, -44)| uT (docs/virtual-gimbal.md),
+# so the magnetometer comes out in uT and compares with the truth.
+"$bin/imucal-fit" "$out/run.csv" -o "$out/calibration.json" --truth "$out/truth.json" --field-ut 48.33
