@@ -2,9 +2,9 @@
 # Installs what is missing, builds with warnings as errors, runs every test; then
 # builds again with AddressSanitizer + UBSan and runs the tests there too; then a
 # small ThreadSanitizer build runs the threaded parts' tests (ctest label `threads`);
-# finally each libFuzzer target runs for a bounded time (scripts/fuzz.sh, clang 16).
+# with --fuzz, finally each libFuzzer target runs for a bounded time (scripts/fuzz.sh, clang 16).
 # Prints the time of each stage at the end.
-# Usage: scripts/test.sh [--no-sanitize] [--no-tsan] [--no-fuzz] [--fuzz-seconds N]
+# Usage: scripts/test.sh [--no-sanitize] [--no-tsan] [--fuzz] [--fuzz-seconds N]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # The fuzz stage is off until the run-log round-trip crash it found is fixed (issue note).
