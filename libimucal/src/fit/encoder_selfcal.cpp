@@ -74,14 +74,9 @@ void EncoderSelfCal::apply(const Eigen::VectorXd& p, std::vector<Motion*> motion
 void EncoderSelfCal::state_jacobian(std::size_t L, const Motion& m, std::size_t hint, double t,
                                     Eigen::Matrix<double, 6, Eigen::Dynamic>& J) const {
   // The interval and basis of state_at(), applied to the series −D[b_j].
-  const std::size_t n = m.size();
-  std::size_t j = std::min(hint, n - 2);
-  while (j + 2 < n && m.t_s[j + 1] <= t) ++j;
-  while (j > 0 && m.t_s[j] > t) --j;
-  const double h = m.t_s[j + 1] - m.t_s[j];
-  const double u = std::clamp((t - m.t_s[j]) / h, 0.0, 1.0);
-  const double u2 = u * u, u3 = u2 * u;
-  const double h00 = 2 * u3 - 3 * u2 + 1, h10 = u3 - 2 * u2 + u, h01 = -2 * u3 + 3 * u2, h11 = u3 - u2;
+  const HermiteBasis hb = hermite_basis(m, hint, t);
+  const std::size_t j = hb.j;
+  const double h = hb.h, u = hb.u, h00 = hb.h00, h10 = hb.h10, h01 = hb.h01, h11 = hb.h11;
   J.setZero(6, Q_);
   const double* a = logs_[L].d.data() + j * Q_ * 3;
   const double* b = a + Q_ * 3;

@@ -29,16 +29,33 @@ struct ShiftedState {
   double d_inner_rad = 0, d_inner_rate = 0, d_inner_accel = 0;
 };
 
-// `hint` is a row near t; returns the state at t (clamped to the run's ends).
-inline ShiftedState state_at(const Motion& m, std::size_t hint, double t) {
+// The row interval [j, j+1] holding t (clamped to the run's ends; `hint` is a row
+// near t) and the cubic Hermite basis at t: value = h00·p0 + h10·h·m0 + h01·p1 + h11·h·m1.
+struct HermiteBasis {
+  std::size_t j = 0;
+  double u = 0, h = 0, h00 = 0, h10 = 0, h01 = 0, h11 = 0;
+};
+
+inline HermiteBasis hermite_basis(const Motion& m, std::size_t hint, double t) {
   const std::size_t n = m.size();
+  HermiteBasis b;
   std::size_t j = std::min(hint, n - 2);
   while (j + 2 < n && m.t_s[j + 1] <= t) ++j;
   while (j > 0 && m.t_s[j] > t) --j;
-  const double h = m.t_s[j + 1] - m.t_s[j];
-  const double u = std::clamp((t - m.t_s[j]) / h, 0.0, 1.0);
-  const double u2 = u * u, u3 = u2 * u;
-  const double h00 = 2 * u3 - 3 * u2 + 1, h10 = u3 - 2 * u2 + u, h01 = -2 * u3 + 3 * u2, h11 = u3 - u2;
+  b.j = j;
+  b.h = m.t_s[j + 1] - m.t_s[j];
+  b.u = std::clamp((t - m.t_s[j]) / b.h, 0.0, 1.0);
+  const double u = b.u, u2 = u * u, u3 = u2 * u;
+  b.h00 = 2 * u3 - 3 * u2 + 1, b.h10 = u3 - 2 * u2 + u, b.h01 = -2 * u3 + 3 * u2, b.h11 = u3 - u2;
+  return b;
+}
+
+// `hint` is a row near t; returns the state at t (clamped to the run's ends).
+inline ShiftedState state_at(const Motion& m, std::size_t hint, double t) {
+  const HermiteBasis hb = hermite_basis(m, hint, t);
+  const std::size_t j = hb.j;
+  const double h = hb.h, u = hb.u, u2 = u * u;
+  const double h00 = hb.h00, h10 = hb.h10, h01 = hb.h01, h11 = hb.h11;
   // d/dt of the basis (÷h applied below).
   const double d00 = 6 * u2 - 6 * u, d10 = 3 * u2 - 4 * u + 1, d01 = -6 * u2 + 6 * u, d11 = 3 * u2 - 2 * u;
   const auto& a = m.state[j];
