@@ -410,6 +410,26 @@ TEST(FormatRunLog, InfIsRejected) {
   EXPECT_THAT(r.error().message, HasSubstr("column t, row 2"));
 }
 
+// Found by the run-log fuzzer: a line of "\r " in a one-column log read as a row
+// without a value, which the writer wrote as an empty line that read back as no row.
+TEST(ParseRunLog, LineOfCarriageReturnAndBlanksIsABlankLine) {
+  const RunLog log = parse_ok("x\n\r \n\r\t\r\n1\n");
+  EXPECT_THAT(log.at("x"), ElementsAre(1));
+}
+
+TEST(FormatRunLog, OneColumnRowWithoutValueIsRejected) {
+  RunLog log;
+  log.set("x", {1, std::numeric_limits<double>::quiet_NaN()});
+  EXPECT_THROW(format_run_log(log), std::invalid_argument);
+  auto r = write_run_log(temp_path("nan1.csv"), log);
+  ASSERT_FALSE(r);
+  EXPECT_THAT(r.error().message, HasSubstr("column x, row 2: a one-column row without a value"));
+  log.set("t", {0, 1});  // with a second column the empty field is written as such
+  const RunLog back = parse_ok(format_run_log(log));
+  ASSERT_EQ(back.rows(), 2u);
+  EXPECT_TRUE(std::isnan(back.at("x")[1]));
+}
+
 TEST(FormatRunLog, BadMetadataOrNoColumnsIsAContractViolation) {
   RunLog log;
   EXPECT_THROW(format_run_log(log), std::invalid_argument);

@@ -251,8 +251,8 @@ Result<RunLog> Reader::run() {
 
   while (next_line(line)) {
     std::string_view t = line.text;
-    if (t.empty() || is_blank(t.front())) {
-      t = trim(t);
+    if (t.empty() || is_blank(t.front()) || t.front() == '\r') {
+      t = trim(t);  // a line of blanks (and a stray \r) is a blank line, as the writer's empty line
       if (t.empty()) continue;
     }
     if (t.front() == '#') {

@@ -66,6 +66,8 @@ std::optional<std::size_t> imucal::detail::append_row(std::string& out,
       return order[k];
     }
   }
+  // One column and no value: the empty line would read back as no row at all.
+  if (order.size() == 1 && out.size() == start) return order[0];
   out.push_back('\n');
   return std::nullopt;
 }

@@ -3,6 +3,7 @@
 // is the same byte for byte.
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <stdexcept>
 
@@ -15,9 +16,11 @@ namespace imucal {
 
 namespace {
 
-std::string inf_message(const std::string& column, std::size_t row) {
+std::string unwritable_message(const std::string& column, std::size_t row, double value) {
   return "column " + column + ", row " + std::to_string(row + 1) +
-         ": Inf cannot be written (the format has no text for it)";
+         (std::isinf(value) ? ": Inf cannot be written (the format has no text for it)"
+                            : ": a one-column row without a value cannot be written (it would "
+                              "read back as a blank line)");
 }
 
 // The whole text, or the (column, row) of a value that cannot be written.
@@ -47,7 +50,7 @@ Result<std::string> format_checked(const RunLog& log) {
   for (std::size_t r = 0; r < log.rows(); ++r) {
     comments_before(r);
     if (auto bad = detail::append_row(out, order, [&](std::size_t i) { return data[i][r]; }))
-      return fail(Errc::invalid_data, inf_message(names[*bad], r));
+      return fail(Errc::invalid_data, unwritable_message(names[*bad], r, data[*bad][r]));
   }
   comments_before(std::numeric_limits<std::size_t>::max());
   return out;
@@ -122,7 +125,7 @@ Result<void> RunLogWriter::write_row(std::span<const double> values) {
                                 " values for " + std::to_string(impl_->names.size()) + " columns");
   if (auto bad = detail::append_row(impl_->buffer, impl_->order,
                                     [&](std::size_t i) { return values[i]; }))
-    return fail(Errc::invalid_data, inf_message(impl_->names[*bad], impl_->rows),
+    return fail(Errc::invalid_data, unwritable_message(impl_->names[*bad], impl_->rows, values[*bad]),
                 impl_->file.name());
   ++impl_->rows;
   if (impl_->buffer.size() >= Impl::kBufferBytes) return impl_->drain();
