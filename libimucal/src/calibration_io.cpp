@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include <imucal/calibration.hpp>
+#include <imucal/sensor_terms.hpp>
 
 #include "io/file_io.hpp"
 
@@ -178,6 +179,12 @@ Result<SensorCalibration> CalReader::sensor(const std::string& key, const Json& 
   }
   for (auto it = j.begin(); it != j.end(); ++it)
     if (!known(kSensorFields, it.key())) s.extra[it.key()] = it.value().dump();
+  // The optional terms (sensor_terms.hpp) stay in `extra` but must be well formed.
+  if (auto terms = sensor_terms(s, path); !terms) {
+    Error e = terms.error();
+    e.file = file_;
+    return std::unexpected(e);
+  }
 
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(s.map.M);
   const auto& sv = svd.singularValues();

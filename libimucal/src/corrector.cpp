@@ -1,4 +1,7 @@
 #include <imucal/corrector.hpp>
+#include <imucal/sensor_terms.hpp>
+
+#include <stdexcept>
 
 namespace imucal {
 
@@ -10,6 +13,22 @@ ImuCorrector::ImuCorrector(const Calibration& c) {
     b_[i] = s.map.b;
     tau_[i] = s.time_offset_s;
     present_[i] = true;
+    G_[i].setZero();
+    temp_degree_[i] = 0;
+    auto t = sensor_terms(s, "sensors." + name);
+    if (!t) throw std::invalid_argument("ImuCorrector: " + t.error().message);
+    if (t->g_sensitivity) G_[i] = *t->g_sensitivity;
+    if (const auto& tm = t->temperature) {
+      static_assert(kMaxTemperatureDegree == 3, "TM_ and Tb_ hold kMaxTemperatureDegree coefficients");
+      temp_degree_[i] = tm->degree();
+      temp_ref_c_[i] = tm->reference_c;
+      temp_min_c_[i] = tm->min_c;
+      temp_max_c_[i] = tm->max_c;
+      for (int d = 0; d < tm->degree(); ++d) {
+        TM_[i][static_cast<std::size_t>(d)] = tm->matrix[static_cast<std::size_t>(d)];
+        Tb_[i][static_cast<std::size_t>(d)] = tm->offset[static_cast<std::size_t>(d)];
+      }
+    }
   }
 }
 

@@ -8,15 +8,63 @@
 namespace imucal {
 
 Eigen::Vector3d simulate_raw(const SensorTruth& s, const Eigen::Vector3d& true_value, std::mt19937_64& rng) {
+  return simulate_raw(s, true_value, rng, s.temperature.reference_c);
+}
+
+Eigen::Vector3d simulate_raw(const SensorTruth& s, const Eigen::Vector3d& true_value, std::mt19937_64& rng,
+                             double temperature_c) {
   Eigen::Vector3d noisy = true_value;
   if (s.noise_sigma > 0) {
     std::normal_distribution<double> n(0.0, s.noise_sigma);
     for (int i = 0; i < 3; ++i) noisy[i] += n(rng);
   }
-  Eigen::Vector3d raw = s.map.invert(noisy);
+  const AffineModel map = s.temperature.offset.empty() ? s.map : s.temperature.at(s.map, temperature_c);
+  Eigen::Vector3d raw = map.invert(noisy);
   for (int i = 0; i < 3; ++i)
     raw[i] = std::clamp(std::nearbyint(raw[i]), static_cast<double>(s.raw_min), static_cast<double>(s.raw_max));
   return raw;
+}
+
+Eigen::Vector3d sensed_value(const SensorTruth& s, const GimbalState<double>& st, const Eigen::Vector3d& up_W,
+                             double g, const Eigen::Vector3d& field_W) {
+  switch (s.kind) {
+    case SensorKind::gyro: {
+      Eigen::Vector3d w = omega_inner(st);
+      if (!s.g_sensitivity.isZero()) w -= s.g_sensitivity * specific_force_inner<double>(st, s.lever_arm_m, up_W, g);
+      return w;
+    }
+    case SensorKind::accel: {
+      Eigen::Vector3d f = specific_force_inner<double>(st, s.lever_arm_m, up_W, g);
+      if (!s.size_effect_m.isZero())
+        for (int i = 1; i < 3; ++i)
+          f[i] = specific_force_inner<double>(st, s.lever_arm_m + s.size_effect_m.row(i).transpose(), up_W, g)[i];
+      return f;
+    }
+    case SensorKind::mag: return C_inner_base(st.outer_rad, st.inner_rad) * field_W;
+  }
+  return Eigen::Vector3d::Zero();
+}
+
+SensorCalibration truth_calibration(const SensorTruth& s, std::string_view sensor) {
+  SensorCalibration c;
+  c.kind = s.kind;
+  c.unit = std::string(si_unit(s.kind));
+  c.model = "truth";
+  c.map = s.map;
+  if (s.kind == SensorKind::accel) c.lever_arm_m = s.lever_arm_m;
+  c.time_offset_s = s.time_offset_s;
+  SensorTerms t;
+  if (s.kind == SensorKind::gyro && !s.g_sensitivity.isZero()) {
+    t.g_sensitivity = s.g_sensitivity;
+    t.g_sensitivity_position_m = s.lever_arm_m;
+  }
+  if (s.kind == SensorKind::accel && !s.size_effect_m.isZero()) t.size_effect_m = s.size_effect_m;
+  if (!s.temperature.offset.empty()) {
+    t.temperature = s.temperature;
+    if (t.temperature->column.empty()) t.temperature->column = std::string(default_temperature_column(sensor));
+  }
+  if (!t.empty()) set_sensor_terms(c, t);
+  return c;
 }
 
 std::map<std::string, SensorTruth> default_imu_truth(std::uint64_t seed) {
@@ -94,11 +142,16 @@ std::string SyntheticOptions::validate() const {
   if (!(imu_repeat_prob >= 0 && imu_repeat_prob < 1)) return "imu_repeat_prob must be in [0, 1)";
   if (!(glitch_prob >= 0 && glitch_prob < 1)) return "glitch_prob must be in [0, 1)";
   if (!(glitch_counts >= 0) || !std::isfinite(glitch_counts)) return "glitch_counts must be >= 0";
+  if (!std::isfinite(temperature_c) || !std::isfinite(temperature_rise_c) || !(temperature_time_constant_s > 0))
+    return "temperature_c and temperature_rise_c must be finite, temperature_time_constant_s > 0";
   for (const auto& [name, s] : sensors) {
     const SensorInfo* info = find_sensor(name);
     if (!info) return "unknown sensor '" + name + "'";
     if (info->kind != s.kind) return "sensor '" + name + "' has the wrong kind";
     if (std::abs(s.map.M.determinant()) < 1e-300) return "sensor '" + name + "' has a singular matrix";
+    if (s.temperature.matrix.size() != s.temperature.offset.size())
+      return "sensor '" + name + "': temperature matrix and offset need one coefficient each per degree";
+    if (!s.size_effect_m.row(0).isZero()) return "sensor '" + name + "': size_effect_m row x must be zero";
   }
   return {};
 }
@@ -264,6 +317,13 @@ SyntheticRun generate_synthetic_run(const SyntheticOptions& o) {
   }
 
   const Vec3<double> up = up_base<double>(o.base_tilt_rad);
+  // Die temperatures without the column's noise: the L3G4200D reads 1.5 °C above the MPU-6050.
+  const auto board_c = [&](double ts) {
+    return o.temperature_c + o.temperature_rise_c * (1.0 - std::exp(-std::max(ts, 0.0) / o.temperature_time_constant_s));
+  };
+  const auto die_c = [&](std::string_view column, double ts) {
+    return board_c(ts) + (column == "temp_l3g4200d" ? 1.5 : 0.0);
+  };
   Calibration truth;
   truth.gravity_m_s2 = o.gravity_m_s2;
   truth.base_tilt_rad = o.base_tilt_rad;
@@ -272,6 +332,8 @@ SyntheticRun generate_synthetic_run(const SyntheticOptions& o) {
     if (it == o.sensors.end()) continue;
     const SensorTruth& s = it->second;
     const TrueMotion& motion = at_tau.at(s.time_offset_s);
+    const std::string temp_column = s.temperature.column.empty() ? std::string(default_temperature_column(info.name))
+                                                                 : s.temperature.column;
     RunLog::Column cx(n), cy(n), cz(n);
     Eigen::Vector3d raw = Eigen::Vector3d::Zero();
     // Own stream so that glitches do not change the noise of a run without them.
@@ -281,13 +343,10 @@ SyntheticRun generate_synthetic_run(const SyntheticOptions& o) {
     for (std::size_t k = 0; k < n; ++k) {
       if (!repeat[k]) {
         const auto& st = motion.state[k];
-        Eigen::Vector3d value;
-        switch (s.kind) {
-          case SensorKind::gyro: value = omega_inner(st); break;
-          case SensorKind::accel: value = specific_force_inner<double>(st, s.lever_arm_m, up, o.gravity_m_s2); break;
-          case SensorKind::mag: value = C_inner_base(st.outer_rad, st.inner_rad) * o.field_base_uT; break;
-        }
-        raw = simulate_raw(s, value, rng);
+        const Eigen::Vector3d value = sensed_value(s, st, up, o.gravity_m_s2, o.field_base_uT);
+        raw = s.temperature.offset.empty()
+                  ? simulate_raw(s, value, rng)
+                  : simulate_raw(s, value, rng, die_c(temp_column, t[k] + s.time_offset_s));
         if (o.glitch_prob > 0 && glitch(glitch_rng))
           for (int i = 0; i < 3; ++i)
             raw[i] = std::clamp(std::nearbyint(raw[i] + glitch_value(glitch_rng)), static_cast<double>(s.raw_min),
@@ -301,13 +360,7 @@ SyntheticRun generate_synthetic_run(const SyntheticOptions& o) {
     log.set(info.columns[1], std::move(cy));
     log.set(info.columns[2], std::move(cz));
 
-    SensorCalibration c;
-    c.kind = s.kind;
-    c.unit = std::string(si_unit(s.kind));
-    c.model = "truth";
-    c.map = s.map;
-    if (s.kind == SensorKind::accel) c.lever_arm_m = s.lever_arm_m;
-    c.time_offset_s = s.time_offset_s;
+    SensorCalibration c = truth_calibration(s, info.name);
     c.samples = n;
     truth.sensors[std::string(info.name)] = c;
   }
@@ -315,8 +368,8 @@ SyntheticRun generate_synthetic_run(const SyntheticOptions& o) {
   std::normal_distribution<double> tn(0.0, 0.05);
   RunLog::Column t1(n), t2(n), abs_p(n), diff_p(n), sent(n);
   for (std::size_t k = 0; k < n; ++k) {
-    t1[k] = std::round((o.temperature_c + 1.5 + tn(rng)) * 100) / 100;
-    t2[k] = std::round((o.temperature_c + tn(rng)) * 100) / 100;
+    t1[k] = std::round((die_c("temp_l3g4200d", t[k]) + tn(rng)) * 100) / 100;
+    t2[k] = std::round((die_c("temp_mpu6050", t[k]) + tn(rng)) * 100) / 100;
     abs_p[k] = std::round(101325.0 + 3.0 * tn(rng) * 20);
     diff_p[k] = std::round(40.0 * tn(rng)) / 10;
     sent[k] = log.at("imu_data_index")[k];

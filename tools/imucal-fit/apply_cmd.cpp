@@ -36,6 +36,7 @@ int run_apply(const Args& a) {
   }
   imucal::ValidationOptions o;
   o.sensors = a.sensors;
+  if (!a.quiet) o.log = [](std::string_view w) { fmt::print(stderr, "imucal-fit: warning: {}\n", w); };
   auto out = imucal::apply_calibration(*cal, *log, o);
   if (!out) {
     fmt::print(stderr, "imucal-fit: {}: {}\n", a.run, out.error().what());

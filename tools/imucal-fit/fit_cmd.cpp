@@ -11,6 +11,7 @@
 #include <imucal/run_log.hpp>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -38,6 +39,10 @@ struct Args {
   bool no_time_offset = false, no_stddev = false;
   bool no_tilt = false;
   bool quiet = false, verbose = false;
+  bool gyro_gsens = false, size_effect = false, temperature = false, temp_matrix = false;
+  int temp_degree = 1;
+  double temp_reference_c = std::numeric_limits<double>::quiet_NaN();
+  std::string temp_column;
 };
 
 int run_fit(const Args& a) {
@@ -56,6 +61,13 @@ int run_fit(const Args& a) {
   o.settle_s = a.settle_ms * 1e-3;
   o.compute_stddev = !a.no_stddev;
   o.reference.rate_source = *imucal::parse_rate_source(a.rate_source);
+  o.terms.gyro_g_sensitivity = a.gyro_gsens;
+  o.terms.size_effect = a.size_effect;
+  o.terms.temperature = a.temperature;
+  o.terms.temperature_degree = a.temp_degree;
+  o.terms.temperature_matrix = a.temp_matrix;
+  o.terms.temperature_reference_c = a.temp_reference_c;
+  o.terms.temperature_column = a.temp_column;
   if (a.verbose) o.log = [](std::string_view s) { fmt::print(stderr, "imucal-fit: {}\n", s); };
   for (auto [path, lut] : {std::pair{&a.encoder_lut_x, &o.reference.encoder_lut_x},
                            std::pair{&a.encoder_lut_y, &o.reference.encoder_lut_y}}) {
@@ -181,6 +193,22 @@ Command add_fit_command(CLI::App& parent) {
       ->check(CLI::ExistingFile);
   fit->add_option("--encoder-lut-y", a->encoder_lut_y, "Encoder table of servo Y, as --encoder-lut-x")
       ->check(CLI::ExistingFile);
+  fit->add_flag("--gyro-gsens", a->gyro_gsens,
+                "Fit each gyro's g-sensitivity G (3x3, omega = M y + b + G f, f the reference specific force at the "
+                "gimbal centre)");
+  fit->add_flag("--size-effect", a->size_effect,
+                "Fit the accelerometers' size effect: the y and z axes' positions relative to the x axis");
+  fit->add_flag("--temperature", a->temperature,
+                "Fit offset and scale as polynomials in each sensor's temperature column (give logs recorded at "
+                "several temperatures)");
+  fit->add_option("--temp-degree", a->temp_degree, "Degree of the temperature polynomials")
+      ->capture_default_str()
+      ->check(CLI::Range(1, imucal::kMaxTemperatureDegree));
+  fit->add_flag("--temp-matrix", a->temp_matrix, "Let the whole matrix vary with temperature, not only the scales");
+  fit->add_option("--temp-reference", a->temp_reference_c,
+                  "Reference temperature, degC (default: each sensor's mean temperature in the logs)");
+  fit->add_option("--temp-column", a->temp_column,
+                  "Temperature column for every sensor (default: temp_l3g4200d for gyr1, temp_mpu6050 otherwise)");
   fit->add_option("--truth", a->truth, "A calibration JSON with the true parameters (simulator): print the errors")
       ->check(CLI::ExistingFile);
   fit->add_option("--format", a->format, "What stdout gets: the parameter table (text) or the calibration JSON")
@@ -194,6 +222,7 @@ Command add_fit_command(CLI::App& parent) {
       "  imucal-fit run.csv --sensors gyr1,acc1 --gravity 9.8086 -o cal.json\n"
       "  imucal-fit slow.csv fast.csv --model best --loss huber -o cal.json\n"
       "  imucal-fit run.csv --trim 2,1 --settle-ms 200 --tau-bound-ms 50\n"
+      "  imucal-fit cold.csv room.csv warm.csv --temperature --gyro-gsens --size-effect -o cal.json\n"
       "  imucal-fit run.csv --truth truth.json      # simulator runs: errors against the truth\n\n" +
       cli::exit_codes_help(true, false));
 

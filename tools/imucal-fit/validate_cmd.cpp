@@ -48,6 +48,7 @@ int run_validate(const Args& a) {
   o.sensors = a.sensors;
   o.trim_start_s = a.trim_start_s;
   o.trim_end_s = a.trim_end_s;
+  if (!a.quiet) o.log = [](std::string_view w) { fmt::print(stderr, "imucal-fit: warning: {}\n", w); };
   std::vector<std::pair<std::string, imucal::ValidationSummary>> results;
   for (const auto& [label, path] : {std::pair<std::string, std::string>{"validation run", a.run},
                                     std::pair<std::string, std::string>{"fit run", a.fit_run}}) {

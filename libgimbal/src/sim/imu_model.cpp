@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string_view>
 
 #include <gimbal/units.hpp>
 #include <imucal/synthetic.hpp>
@@ -30,22 +31,23 @@ ImuSample ImuModel::sample(std::int64_t t_ns, const StateAt& state_at) {
   out.t_imu_us = static_cast<std::uint32_t>(
       static_cast<std::int64_t>(std::floor(std::max(t_sample_s, 0.0) * (1.0 + o_.imu_clock_ppm * 1e-6) * 1e6)));
 
+  // Die temperatures (the columns below read them with noise); the LIS331DLH has no
+  // sensor of its own and sits at the MPU-6050's temperature.
+  const double board_c = o_.ambient_temp_c +
+                         o_.self_heating_c * (1.0 - std::exp(-std::max(t_s, 0.0) / o_.self_heating_time_constant_s));
+  const auto die_c = [&](std::string_view column) {
+    return column == "temp_l3g4200d" ? board_c + 0.5 : board_c + o_.mpu6050_die_offset_c;
+  };
   const auto triad = [&](const char* name) -> Vec3Lsb {
     const auto it = o_.sensors.find(name);
     if (it == o_.sensors.end()) return {};
     const imucal::SensorTruth& s = it->second;
     const imucal::GimbalState<double> st = state_at(t_ns + offset_ns(o_.imu_time_offset_s + s.time_offset_s));
-    Eigen::Vector3d value;
-    switch (s.kind) {
-      case imucal::SensorKind::gyro: value = imucal::omega_inner(st); break;
-      case imucal::SensorKind::accel:
-        value = imucal::specific_force_inner<double>(st, s.lever_arm_m, up_W_, o_.gravity_m_s2);
-        break;
-      case imucal::SensorKind::mag:
-        value = imucal::C_inner_base(st.outer_rad, st.inner_rad) * o_.field_base_uT;
-        break;
-    }
-    const Eigen::Vector3d raw = imucal::simulate_raw(s, value, rng_);
+    const Eigen::Vector3d value = imucal::sensed_value(s, st, up_W_, o_.gravity_m_s2, o_.field_base_uT);
+    const std::string_view column =
+        s.temperature.column.empty() ? imucal::default_temperature_column(name) : std::string_view(s.temperature.column);
+    const Eigen::Vector3d raw = s.temperature.offset.empty() ? imucal::simulate_raw(s, value, rng_)
+                                                             : imucal::simulate_raw(s, value, rng_, die_c(column));
     Vec3Lsb v;
     for (int i = 0; i < 3; ++i) v[i] = units::round_saturate<std::int16_t>(raw[i]);
     return v;
@@ -56,8 +58,6 @@ ImuSample ImuModel::sample(std::int64_t t_ns, const StateAt& state_at) {
   out.acc2_lsb = triad("acc2");
   out.comp_lsb = triad("comp");
 
-  const double board_c = o_.ambient_temp_c +
-                         o_.self_heating_c * (1.0 - std::exp(-std::max(t_s, 0.0) / o_.self_heating_time_constant_s));
   const auto noisy = [&](double c) { return c + o_.temp_noise_c * unit_(rng_); };
   out.temp_l3g4200d_lsb = units::round_saturate<std::int16_t>(kL3gTempZeroC - noisy(board_c + 0.5));
   out.temp_mpu6050_lsb = units::round_saturate<std::int16_t>((noisy(board_c + o_.mpu6050_die_offset_c) - 36.53) * 340.0);

@@ -8,6 +8,11 @@
 //
 // Output is in the inner frame S, SI units (rad/s, m/s², µT). Value type, cheap to
 // copy; const member functions are safe to call from several threads at once.
+//
+// Optional terms (sensor_terms.hpp): apply(slot, raw, temperature_c, f) evaluates
+// M(T)·raw + b(T) (+ G·f for a gyro with a g-sensitivity; f the specific force at
+// the gyro in S, m/s², e.g. a calibrated accelerometer's output). The accelerometers'
+// size effect needs ω and α and is not removed here.
 
 #include <Eigen/Core>
 #include <array>
@@ -27,7 +32,9 @@ class ImuCorrector {
   static constexpr int kSlots = 8;  // known_sensors() fits; the slot is its index there
 
   ImuCorrector() = default;
-  // Takes the sensors of `c` that known_sensors() names; others are ignored.
+  // Takes the sensors of `c` that known_sensors() names; others are ignored. Throws
+  // std::invalid_argument for a malformed optional-terms field (read_calibration()
+  // rejects those already).
   IMUCAL_EXPORT explicit ImuCorrector(const Calibration& c);
   // read_calibration() + the constructor.
   IMUCAL_EXPORT static Result<ImuCorrector> load(const std::filesystem::path& path);
@@ -45,6 +52,28 @@ class ImuCorrector {
     const Eigen::Vector3d v = apply(slot, Eigen::Vector3d(raw[0], raw[1], raw[2]));
     out_si[0] = v[0], out_si[1] = v[1], out_si[2] = v[2];
   }
+  // Calibrated value at temperature_c (ignored without a temperature model) with
+  // the g-sensitivity correction G·specific_force (gyros that have one).
+  Eigen::Vector3d apply(int slot, const Eigen::Vector3d& raw, double temperature_c,
+                        const Eigen::Vector3d& specific_force = Eigen::Vector3d::Zero()) const noexcept {
+    if (!has(slot)) return Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    Eigen::Vector3d v = M_[slot] * raw + b_[slot] + G_[slot] * specific_force;
+    const int deg = temp_degree_[slot];
+    if (deg == 0) return v;
+    const double dt = temperature_c - temp_ref_c_[slot];
+    double p = 1.0;
+    for (int d = 0; d < deg; ++d) {
+      p *= dt;
+      v += p * (TM_[slot][d] * raw + Tb_[slot][d]);
+    }
+    return v;
+  }
+  bool has_temperature_model(int slot) const noexcept { return has(slot) && temp_degree_[slot] > 0; }
+  // True without a temperature model; else whether temperature_c is inside the fitted range.
+  bool in_temperature_range(int slot, double temperature_c) const noexcept {
+    return !has_temperature_model(slot) || (temperature_c >= temp_min_c_[slot] && temperature_c <= temp_max_c_[slot]);
+  }
+  bool has_g_sensitivity(int slot) const noexcept { return has(slot) && !G_[slot].isZero(); }
   // τ: the sample stamped t was taken at t + τ (s); 0 for an absent sensor.
   double time_offset_s(int slot) const noexcept { return has(slot) ? tau_[slot] : 0.0; }
 
@@ -53,6 +82,11 @@ class ImuCorrector {
   std::array<Eigen::Vector3d, kSlots> b_{};
   std::array<double, kSlots> tau_{};
   std::array<bool, kSlots> present_{};
+  std::array<Eigen::Matrix3d, kSlots> G_{};
+  std::array<int, kSlots> temp_degree_{};
+  std::array<double, kSlots> temp_ref_c_{}, temp_min_c_{}, temp_max_c_{};
+  std::array<std::array<Eigen::Matrix3d, 3>, kSlots> TM_{};  // kMaxTemperatureDegree
+  std::array<std::array<Eigen::Vector3d, 3>, kSlots> Tb_{};
 };
 
 }  // namespace imucal

@@ -36,6 +36,7 @@
 #include <imucal/reference.hpp>
 #include <imucal/run_log.hpp>
 #include <imucal/sensor_model.hpp>
+#include <imucal/sensor_terms.hpp>
 
 namespace imucal {
 
@@ -80,6 +81,7 @@ struct FitOptions {
   // differentiator window (0.1 s) so the correlated reference noise stays inside a block.
   double correlation_block_s = 0.5;
   int max_iterations = 40;
+  TermOptions terms;  // g-sensitivity, size effect, temperature (sensor_terms.hpp)
   std::function<void(std::string_view)> log;  // diagnostics; silent when empty
 
   IMUCAL_EXPORT std::string validate() const;  // empty when valid
@@ -105,6 +107,7 @@ struct SensorReport {
   // "misalignment"); their values are not to be trusted.
   std::vector<std::string> unidentified;
   double cost = 0;  // Σ loss over this sensor's residual components, unit²
+  SensorTerms terms, terms_stddev;  // the optional terms fitted (FitOptions::terms) and their 1σ
 };
 
 // A row of the `best` comparison: one model's result for one sensor.

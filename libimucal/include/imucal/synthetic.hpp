@@ -19,24 +19,46 @@
 #include <imucal/calibration.hpp>
 #include <imucal/encoder.hpp>
 #include <imucal/export.hpp>
+#include <imucal/kinematics.hpp>
 #include <imucal/run_log.hpp>
+#include <imucal/sensor_terms.hpp>
 #include <imucal/sensors.hpp>
 
 namespace imucal {
 
-// A sensor's true parameters and noise, in the canonical form `true = M·raw + b`.
+// A sensor's true parameters and noise, in the canonical form `true = M·raw + b`
+// (with the optional terms of sensor_terms.hpp, in the calibration's form; all zero
+// or empty by default).
 struct SensorTruth {
   SensorKind kind = SensorKind::gyro;
-  AffineModel map;                                      // counts → SI (the truth to recover)
-  Eigen::Vector3d lever_arm_m = Eigen::Vector3d::Zero();  // accelerometers: position in S
+  AffineModel map;                                      // counts → SI at temperature.reference_c
+  // Accelerometers: position in S; gyros: the point whose specific force G acts on.
+  Eigen::Vector3d lever_arm_m = Eigen::Vector3d::Zero();
   double noise_sigma = 0.0;                             // white noise per sample, SI
   double time_offset_s = 0.0;                           // τ
   std::int32_t raw_min = -32768, raw_max = 32767;       // saturation, counts
+  Eigen::Matrix3d g_sensitivity = Eigen::Matrix3d::Zero();  // gyros: ω = M·raw + b + G·f, rad/s per m/s²
+  Eigen::Matrix3d size_effect_m = Eigen::Matrix3d::Zero();  // accelerometers: row i = δ_i (row x zero)
+  TemperatureModel temperature;                         // no coefficients: no temperature dependence
 };
 
 // Forward model: true SI value → raw counts (inverse map, noise, round, saturate).
+// `true_value` is what the sensing elements see (sensed_value()); the map is taken
+// at temperature_c when the sensor has a temperature model.
 IMUCAL_EXPORT Eigen::Vector3d simulate_raw(const SensorTruth& s, const Eigen::Vector3d& true_value,
                                            std::mt19937_64& rng);
+IMUCAL_EXPORT Eigen::Vector3d simulate_raw(const SensorTruth& s, const Eigen::Vector3d& true_value,
+                                           std::mt19937_64& rng, double temperature_c);
+
+// What a sensor's elements see in the state `st` (SI, frame S): gyro ω − G·f (f the
+// specific force at lever_arm_m), accelerometer axis i the specific force at
+// lever_arm_m + δ_i, magnetometer the field (field_W in the base frame).
+IMUCAL_EXPORT Eigen::Vector3d sensed_value(const SensorTruth& s, const GimbalState<double>& st,
+                                           const Eigen::Vector3d& up_W, double gravity_m_s2,
+                                           const Eigen::Vector3d& field_W);
+
+// The truth's calibration-file form (map, lever arm, τ and the optional terms).
+IMUCAL_EXPORT SensorCalibration truth_calibration(const SensorTruth& s, std::string_view sensor);
 
 // Datasheet-class truths (docs/spec/sensor-defaults.md), randomised per seed:
 // scale ±3 %, cross-axis ±2 %, mounting ±2°, offsets within the datasheets' spread,
@@ -67,7 +89,9 @@ struct SyntheticOptions {
   Eigen::Vector2d base_tilt_rad = Eigen::Vector2d::Zero();
   double gravity_m_s2 = 9.80665;
   Eigen::Vector3d field_base_uT = Eigen::Vector3d(20.0, 0.0, -44.0);  // Earth field in W
-  double temperature_c = 25.0;
+  double temperature_c = 25.0;            // board temperature at the start
+  double temperature_rise_c = 0.0;         // self-heating: T = T0 + rise·(1 − exp(−t/time_constant))
+  double temperature_time_constant_s = 60.0;
   double imu_repeat_prob = 0.0;            // probability a row repeats the previous IMU sample
   // Outliers (a corrupted CAN frame, a bump): with this probability per row and
   // sensor, every axis gets a uniform error in ±glitch_counts (then saturates).

@@ -4,10 +4,14 @@
 //
 // The reference is the fit's (fit.hpp): encoder angles → smoothing differentiator →
 // kinematics at t + τ, with the calibration's lever arms, base tilt and gravity.
+// The optional terms of sensor_terms.hpp are used when the calibration has them:
+// the map at the sample's temperature (the log's column, smoothed as in the fit),
+// G·f with the reference specific force, each accelerometer axis's own lever arm.
 // Sample selection is the fit's too (repeated IMU samples dropped, saturated
 // samples excluded, optional trims).
 
 #include <Eigen/Core>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -27,6 +31,9 @@ struct ValidationOptions {
   bool exclude_saturated = true;
   double trim_start_s = 0.0, trim_end_s = 0.0;
   double settle_s = 0.0;
+  // Warnings (e.g. samples outside a temperature model's fitted range) as they arise;
+  // validate_calibration() also returns them in the summary.
+  std::function<void(std::string_view)> log;
   IMUCAL_EXPORT std::string validate() const;
 };
 
@@ -40,6 +47,7 @@ struct SensorErrors {
 struct ValidationSummary {
   std::size_t rows = 0;
   std::map<std::string, SensorErrors> sensors;
+  std::vector<std::string> warnings;
   // One line per sensor and axis: mean_abs, rms, unit, samples.
   IMUCAL_EXPORT std::string table() const;
 };

@@ -231,6 +231,10 @@ FitResult build_result(const RunOutput& ro, const FitOptions& o, FitSummary base
       sd["nonorthogonality_rad"] = vec(rep.nonorthogonality_stddev_rad);
       sc.extra["stddev"] = sd.dump();
     }
+    if (b.terms.ne) {
+      detail::report_terms(b, ro, b.map, rep.terms, rep.terms_stddev, rep.unidentified, warnings);
+      set_sensor_terms(sc, rep.terms, have_cov ? &rep.terms_stddev : nullptr);
+    }
     if (!rep.unidentified.empty()) {
       Json u = Json::array();
       for (const auto& s : rep.unidentified) u.push_back(s);
@@ -311,6 +315,8 @@ Result<FitResult> fit_calibration(std::span<const RunLog> logs, const FitOptions
         return fail(Errc::invalid_data, where + "the log has no sensor '" + n + "' (columns " + n + "_x/_y/_z)");
     detail::SelectionCounts c;
     auto s = detail::select_samples(logs[L], names, o.reference, sel, c);
+    if (s && o.terms.temperature)
+      if (auto t = detail::attach_temperatures(logs[L], *s, names, o.terms); !t) s = std::unexpected(t.error());
     if (!s) {
       Error e = s.error();
       e.message = where + e.message;
@@ -327,6 +333,8 @@ Result<FitResult> fit_calibration(std::span<const RunLog> logs, const FitOptions
   for (std::size_t i = 0; i < names.size(); ++i)
     if (counts[i] < 100)
       return fail(Errc::invalid_data, fmt::format("{}: only {} usable samples (need at least 100)", names[i], counts[i]));
+  if (o.terms.temperature)
+    if (auto t = detail::check_temperature_spread(samples, names, o.terms); !t) return std::unexpected(t.error());
   if (base.index_jumps)
     base.warnings.push_back(fmt::format("imu_data_index jumped {} times: IMU samples were lost", base.index_jumps));
 

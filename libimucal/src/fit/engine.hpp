@@ -17,6 +17,7 @@
 
 #include "normal_equations.hpp"
 #include "samples.hpp"
+#include "terms.hpp"
 
 namespace imucal::detail {
 
@@ -36,11 +37,13 @@ struct Block {
   AffineModel map;
   Eigen::Vector3d r = Eigen::Vector3d::Zero();
   Eigen::Vector3d sigma = Eigen::Vector3d::Ones();  // robust residual scale per axis
+  TermBlock terms;  // optional terms (terms.hpp), in the tail
 };
 
 struct Layout {
   std::vector<Block> blocks;
   bool any_accel = false;
+  bool need_force = false;  // some term needs the specific force (K, g_up)
   int tail_x0 = 0, tail_t0 = 0;
   int tilt = -1;         // x index of the tilt increment, -1 when not fitted
   std::vector<int> tau;  // x index of each log's τ increment, -1 when fixed

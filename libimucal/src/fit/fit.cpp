@@ -71,6 +71,7 @@ std::string FitOptions::validate() const {
   if (max_iterations < 1) return "max_iterations must be >= 1";
   for (const auto& s : sensors)
     if (!find_sensor(s)) return "unknown sensor '" + s + "' (expected acc1, acc2, gyr1, gyr2 or comp)";
+  if (auto e = terms.validate(); !e.empty()) return e;
   return reference.validate();
 }
 
@@ -155,6 +156,8 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
   };
   std::vector<GyroAcc> gacc(nb);
   std::vector<AccelAcc> aacc(nb);
+  std::vector<TermAcc> tacc(nb);
+  TermRows trows;
   const auto reset = [&] {
     for (std::size_t b = 0; b < nb; ++b) {
       for (int i = 0; i < 3; ++i) {
@@ -164,6 +167,7 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
       gacc[b].C = gacc[b].rs = 0;
       aacc[b].C.setZero();
       aacc[b].rs.setZero();
+      if (layout_.blocks[b].terms.ne) tacc[b].reset(layout_.blocks[b].terms.ne);
     }
   };
   Eigen::MatrixXd& N = out.ne.matrix_mut();
@@ -196,6 +200,7 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
           }
         }
       }
+      if (blk.terms.ne) tacc[b].scatter(blk.terms, blk.x0, sidx, ns, N, R);
       for (int r = 0; r < ns; ++r) {
         if (sidx[r] < 0) continue;
         R[sidx[r]] += blk.accel ? aacc[b].rs[r] : gacc[b].rs;
@@ -226,7 +231,7 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
       }
       const ShiftedState ss = state_at(m, k, m.t_s[k] + tau);
       ReferenceAt ref;
-      evaluate_reference(ss, up, upJ, g, any_accel, ref);
+      evaluate_reference(ss, up, upJ, g, any_accel || layout_.need_force, ref);
       for (std::size_t b = 0; b < nb; ++b) {
         const Block& blk = layout_.blocks[b];
         const Eigen::Vector3d& y = ls.y[blk.sensor][j];
@@ -239,7 +244,14 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
           refv = ref.omega;
           dref = ref.d_omega;
         }
-        const Eigen::Vector3d e = blk.map.M * y + blk.map.b - refv;
+        const bool terms = blk.terms.ne > 0;
+        if (terms)
+          term_rows(blk.terms, blk.accel, ref, y, ls.temperature_c.empty() ? 0.0 : ls.temperature_c[blk.sensor][j],
+                    trows);
+        // The terms are increments in x: their current value leaves the right-hand side.
+        const Eigen::Vector3d e = blk.map.M * y + blk.map.b - refv + (terms ? trows.value : Eigen::Vector3d::Zero());
+        const Eigen::Vector3d dterm = terms ? trows.d_tau : Eigen::Vector3d::Zero();
+        const Eigen::Vector3d vterm = terms ? trows.value : Eigen::Vector3d::Zero();
         const Eigen::Vector4d z(y[0], y[1], y[2], 1.0);
         for (int i = 0; i < 3; ++i) {
           const double u = e[i] / blk.sigma[i];
@@ -249,8 +261,10 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
           const Eigen::Vector4d wz = w * z;
           if (blk.accel) {
             Eigen::Matrix<double, 6, 1> sv;
-            sv << -ref.K(i, 0), -ref.K(i, 1), -ref.K(i, 2), -ref.g_up_tilt(i, 0), -ref.g_up_tilt(i, 1), -dref[i];
-            const double rhs = ref.g_up[i];
+            sv << -ref.K(i, 0), -ref.K(i, 1), -ref.K(i, 2), -ref.g_up_tilt(i, 0), -ref.g_up_tilt(i, 1),
+                -dref[i] + dterm[i];
+            const double rhs = ref.g_up[i] - vterm[i];
+            if (terms) tacc[b].add(i, trows, w, z, sv.data(), 6, rhs);
             AccelAcc& acc = aacc[b];
             acc.A[i].noalias() += wz * z.transpose();
             acc.B[i].noalias() += wz * sv.transpose();
@@ -266,7 +280,8 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
               if (xt >= 0) score[xt] += we * sv[5];
             }
           } else {
-            const double sv = -dref[i], rhs = ref.omega[i];
+            const double sv = -dref[i] + dterm[i], rhs = ref.omega[i] - vterm[i];
+            if (terms) tacc[b].add(i, trows, w, z, &sv, 1, rhs);
             GyroAcc& acc = gacc[b];
             acc.A[i].noalias() += wz * z.transpose();
             acc.B[i] += wz * sv;
@@ -280,6 +295,8 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
               if (xt >= 0) score[xt] += we * sv;
             }
           }
+          if (final && terms)
+            for (int a = 0; a < trows.n[i]; ++a) score[blk.terms.xe + trows.idx[i][a]] += w * e[i] * trows.v[i][a];
         }
         out.sum_abs[b] += e.cwiseAbs();
         out.sum_sq[b] += e.cwiseAbs2();
@@ -330,6 +347,11 @@ void Engine::make_layout(const std::vector<FitModel>& models) {
   layout_.tau.assign(logs_.size(), -1);
   if (options_.fit_time_offset && options_.time_offset_bound_s > 0)
     for (auto& v : layout_.tau) v = x++;
+  for (Block& b : layout_.blocks) {
+    configure_terms(b.terms, b.name, b.accel, b.sensor, logs_, options_.terms);
+    if (b.terms.ne) b.terms.xe = x, x += b.terms.ne;
+    layout_.need_force = layout_.need_force || b.terms.eg >= 0;
+  }
   layout_.P = x;
   layout_.T = t + (x - layout_.tail_x0);
 }
@@ -412,6 +434,7 @@ RunOutput Engine::run(const std::vector<FitModel>& models) {
     b.map.M.setZero();
     b.r.setZero();
     b.sigma.setOnes();
+    b.terms.p.setZero(b.terms.ne);
   }
   const double bound = options_.time_offset_bound_s;
   const bool robust = options_.loss != RobustLoss::none;
@@ -471,6 +494,7 @@ RunOutput Engine::run(const std::vector<FitModel>& models) {
         b.map.b[i] = x[b.x0 + 9 + i];
       }
       if (b.accel) b.r = x.segment<3>(b.x0 + 12);
+      if (b.terms.ne) b.terms.p += x.segment(b.terms.xe, b.terms.ne);
     }
     if (layout_.tilt >= 0) {
       const Eigen::Vector2d step = x.segment<2>(layout_.tilt);

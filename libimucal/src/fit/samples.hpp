@@ -34,6 +34,7 @@ struct LogSamples {
   std::vector<std::uint32_t> k;
   std::vector<std::vector<Eigen::Vector3d>> y;  // [sensor][row]
   std::vector<std::size_t> count;               // usable samples per sensor
+  std::vector<std::vector<double>> temperature_c;  // [sensor][row], temperature terms only
 };
 
 // The integer range of a sensor kind's raw values.

@@ -3,6 +3,8 @@
 #include <imucal/fit.hpp>
 #include <imucal/kinematics.hpp>
 
+#include "terms.hpp"
+
 namespace imucal {
 
 std::string calibration_table(const Calibration& c) {
@@ -69,7 +71,7 @@ std::string fit_table(const FitSummary& sum) {
                        sc.residual.mean_abs[i]);
     }
   }
-  return s;
+  return s + detail::terms_table(sum);
 }
 
 std::string model_comparison_table(const FitSummary& sum) {

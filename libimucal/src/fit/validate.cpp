@@ -8,8 +8,11 @@
 #include <imucal/kinematics.hpp>
 #include <imucal/validation.hpp>
 
+#include <imucal/sensor_terms.hpp>
+
 #include "reference_eval.hpp"
 #include "samples.hpp"
+#include "terms.hpp"
 
 namespace imucal {
 
@@ -26,6 +29,7 @@ namespace {
 struct Chosen {
   std::string name;
   const SensorCalibration* cal;
+  SensorTerms terms;
 };
 
 Result<std::vector<Chosen>> choose(const Calibration& c, const RunLog& log, const ValidationOptions& o) {
@@ -34,7 +38,7 @@ Result<std::vector<Chosen>> choose(const Calibration& c, const RunLog& log, cons
     for (const auto& info : known_sensors()) {
       const auto it = c.sensors.find(std::string(info.name));
       if (it == c.sensors.end() || !log.has_sensor(info.name) || info.kind == SensorKind::mag) continue;
-      out.push_back({it->first, &it->second});
+      out.push_back({it->first, &it->second, {}});
     }
     if (out.empty()) return fail(Errc::invalid_data, "the log has none of the calibration's gyroscopes or accelerometers");
   } else {
@@ -44,22 +48,74 @@ Result<std::vector<Chosen>> choose(const Calibration& c, const RunLog& log, cons
       if (!log.has_sensor(n)) return fail(Errc::invalid_data, "the log has no sensor '" + n + "'");
       if (it->second.kind == SensorKind::mag)
         return fail(Errc::unsupported, "validation of the magnetometer needs the local field; not supported here");
-      out.push_back({n, &it->second});
+      out.push_back({n, &it->second, {}});
     }
+  }
+  for (auto& s : out) {
+    auto t = sensor_terms(*s.cal, "sensors." + s.name);
+    if (!t) return std::unexpected(t.error());
+    s.terms = std::move(*t);
   }
   return out;
 }
 
-Eigen::Vector3d reference_value(const detail::LogSamples& ls, std::size_t k, const SensorCalibration& s,
-                                const Eigen::Vector3d& up, const Eigen::Matrix<double, 3, 2>& upJ, double g) {
+// The reference at motion row k and, for a gyro with a g-sensitivity, G·f there.
+Eigen::Vector3d reference_value(const detail::LogSamples& ls, std::size_t k, const Chosen& c,
+                                const Eigen::Vector3d& up, const Eigen::Matrix<double, 3, 2>& upJ, double g,
+                                Eigen::Vector3d* g_term = nullptr) {
+  const SensorCalibration& s = *c.cal;
   const Motion& m = ls.motion;
   const detail::ShiftedState ss = detail::state_at(m, k, m.t_s[k] + s.time_offset_s);
   detail::ReferenceAt ref;
   const bool accel = s.kind == SensorKind::accel;
-  detail::evaluate_reference(ss, up, upJ, g, accel, ref);
-  if (!accel) return ref.omega;
+  const bool gsens = !accel && c.terms.g_sensitivity;
+  detail::evaluate_reference(ss, up, upJ, g, accel || gsens, ref);
+  if (!accel) {
+    if (gsens && g_term)
+      *g_term = *c.terms.g_sensitivity * (ref.K * c.terms.g_sensitivity_position_m + ref.g_up);
+    return ref.omega;
+  }
   const Eigen::Vector3d r = s.lever_arm_m.value_or(Eigen::Vector3d::Zero());
-  return ref.K * r + ref.g_up;
+  Eigen::Vector3d f = ref.K * r + ref.g_up;
+  if (c.terms.size_effect_m)
+    for (int i = 1; i < 3; ++i) f[i] += ref.K.row(i).dot(c.terms.size_effect_m->row(i));
+  return f;
+}
+
+// Per sensor the temperature at each motion row (empty without a temperature model),
+// and warnings for samples outside the model's fitted range.
+Result<std::vector<std::vector<double>>> temperatures(const RunLog& log, const detail::LogSamples& ls,
+                                                     const std::vector<Chosen>& chosen,
+                                                     std::vector<std::string>& warnings) {
+  std::vector<std::vector<double>> out(chosen.size());
+  for (std::size_t s = 0; s < chosen.size(); ++s) {
+    const auto& tm = chosen[s].terms.temperature;
+    if (!tm) continue;
+    auto t = detail::smoothed_temperature(log, ls.motion, tm->column, tm->smoothing_s);
+    if (!t) return fail(Errc::invalid_data, chosen[s].name + ": " + t.error().message);
+    std::size_t outside = 0;
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (std::size_t j = 0; j < ls.k.size(); ++j) {
+      const double v = (*t)[ls.k[j]];
+      if (!std::isfinite(ls.y[s][j][0]) || !std::isfinite(v) || tm->in_range(v)) continue;
+      ++outside;
+      lo = std::min(lo, v), hi = std::max(hi, v);
+    }
+    if (outside)
+      warnings.push_back(fmt::format(
+          "{}: {} samples at {:.1f} to {:.1f} degC, outside the temperature model's fitted range {:.1f} to {:.1f} "
+          "degC: the model is extrapolated there",
+          chosen[s].name, outside, lo, hi, tm->min_c, tm->max_c));
+    out[s] = std::move(*t);
+  }
+  return out;
+}
+
+// The calibrated value of sample j (motion row k) of sensor s.
+Eigen::Vector3d calibrated(const Chosen& c, const Eigen::Vector3d& y, const std::vector<double>& temp_c,
+                           std::size_t k) {
+  if (c.terms.temperature && std::isfinite(temp_c[k])) return c.terms.temperature->at(c.cal->map, temp_c[k]).apply(y);
+  return c.cal->map.apply(y);
 }
 
 Result<detail::LogSamples> samples_for(const RunLog& log, const ValidationOptions& o,
@@ -90,15 +146,22 @@ Result<ValidationSummary> validate_calibration(const Calibration& c, const RunLo
   const Eigen::Matrix<double, 3, 2> upJ = detail::up_jacobian(c.base_tilt_rad);
   ValidationSummary out;
   out.rows = log.rows();
+  auto temps = temperatures(log, *ls, *chosen, out.warnings);
+  if (!temps) return std::unexpected(temps.error());
+  if (o.log)
+    for (const auto& w : out.warnings) o.log(w);
   for (std::size_t s = 0; s < chosen->size(); ++s) {
-    const SensorCalibration& cal = *(*chosen)[s].cal;
+    const Chosen& ch = (*chosen)[s];
+    const SensorCalibration& cal = *ch.cal;
     SensorErrors e;
     e.kind = cal.kind;
     e.unit = cal.unit;
     for (std::size_t j = 0; j < ls->k.size(); ++j) {
       const Eigen::Vector3d& y = ls->y[s][j];
       if (!std::isfinite(y[0])) continue;
-      const Eigen::Vector3d d = cal.map.apply(y) - reference_value(*ls, ls->k[j], cal, up, upJ, c.gravity_m_s2);
+      Eigen::Vector3d gf = Eigen::Vector3d::Zero();
+      const Eigen::Vector3d r = reference_value(*ls, ls->k[j], ch, up, upJ, c.gravity_m_s2, &gf);
+      const Eigen::Vector3d d = calibrated(ch, y, (*temps)[s], ls->k[j]) + gf - r;
       e.errors.mean_abs += d.cwiseAbs();
       e.errors.rms += d.cwiseAbs2();
       ++e.samples;
@@ -134,7 +197,9 @@ Result<RunLog> apply_calibration(const Calibration& c, const RunLog& log, const 
   const double nan = std::numeric_limits<double>::quiet_NaN();
   RunLog out;
   out.metadata = log.metadata;
-  out.set_meta("calibration", "applied by imucal; calibrated = matrix*raw + offset in frame S, SI units");
+  out.set_meta("calibration",
+               "applied by imucal; calibrated = matrix*raw + offset in frame S, SI units (at the sample's temperature "
+               "with a temperature model; gyro g-sensitivity with the reference specific force)");
   RunLog::Column t(n), ax(n), ay(n);
   for (std::size_t k = 0; k < n; ++k) {
     t[k] = m.t_s[k];
@@ -146,19 +211,28 @@ Result<RunLog> apply_calibration(const Calibration& c, const RunLog& log, const 
   out.set("y_angle_meas", std::move(ay));
   const Eigen::Vector3d up = up_base<double>(c.base_tilt_rad);
   const Eigen::Matrix<double, 3, 2> upJ = detail::up_jacobian(c.base_tilt_rad);
+  std::vector<std::string> warnings;
+  auto temps = temperatures(log, *ls, *chosen, warnings);
+  if (!temps) return std::unexpected(temps.error());
+  if (o.log)
+    for (const auto& w : warnings) o.log(w);
   static constexpr char kAxis[] = {'x', 'y', 'z'};
   for (std::size_t s = 0; s < chosen->size(); ++s) {
-    const auto& [name, cal] = (*chosen)[s];
+    const Chosen& ch = (*chosen)[s];
+    const std::string& name = ch.name;
+    const SensorCalibration* cal = ch.cal;
     const std::string unit = cal->kind == SensorKind::gyro ? "rad_s" : "m_s2";
     std::vector<RunLog::Column> value(3, RunLog::Column(n, nan)), ref(3, RunLog::Column(n, nan));
+    std::vector<Eigen::Vector3d> gf(ch.terms.g_sensitivity ? n : 0, Eigen::Vector3d::Zero());
     for (std::size_t k = 0; k < n; ++k) {
-      const Eigen::Vector3d r = reference_value(*ls, k, *cal, up, upJ, c.gravity_m_s2);
+      const Eigen::Vector3d r = reference_value(*ls, k, ch, up, upJ, c.gravity_m_s2, gf.empty() ? nullptr : &gf[k]);
       for (int i = 0; i < 3; ++i) ref[i][k] = r[i];
     }
     for (std::size_t j = 0; j < ls->k.size(); ++j) {
       const Eigen::Vector3d& y = ls->y[s][j];
       if (!std::isfinite(y[0])) continue;
-      const Eigen::Vector3d v = cal->map.apply(y);
+      Eigen::Vector3d v = calibrated(ch, y, (*temps)[s], ls->k[j]);
+      if (!gf.empty()) v += gf[ls->k[j]];
       for (int i = 0; i < 3; ++i) value[i][ls->k[j]] = v[i];
     }
     for (int i = 0; i < 3; ++i) {
