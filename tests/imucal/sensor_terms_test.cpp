@@ -78,6 +78,11 @@ void add_temperature(SyntheticOptions& o) {
 
 void expect_within_3_sigma(const Eigen::MatrixXd& est, const Eigen::MatrixXd& truth, const Eigen::MatrixXd& sd,
                            const std::string& what) {
+  double worst = 0;
+  for (Eigen::Index i = 0; i < est.size(); ++i)
+    if (sd.data()[i] > 0) worst = std::max(worst, std::abs(est.data()[i] - truth.data()[i]) / sd.data()[i]);
+  std::printf("%-22s max |error|/sigma %.2f, max sigma %.3g, max |truth| %.3g\n", what.c_str(), worst, sd.maxCoeff(),
+              truth.cwiseAbs().maxCoeff());
   for (Eigen::Index i = 0; i < est.size(); ++i) {
     EXPECT_GT(sd.data()[i], 0.0) << what << "[" << i << "]";
     EXPECT_LE(std::abs(est.data()[i] - truth.data()[i]), 3.0 * sd.data()[i])
@@ -226,6 +231,9 @@ TEST(SensorTerms, TemperatureCompensationRemovesOffsetDrift) {
     const Eigen::Vector3d compensated = b_true - tm.at(sc.map, kUnseenC).b;
     const Eigen::Vector3d drift = b_true - tt.at(ts_true.map, tm.reference_c).b;
     EXPECT_GT(uncompensated.norm(), 0.5 * drift.norm()) << name;
+    std::printf("%s at %.0f degC: offset drift uncompensated %.3e, compensated %.3e %s (%.1f %%)\n", name.c_str(),
+                kUnseenC, uncompensated.norm(), compensated.norm(), sc.unit.c_str(),
+                100 * compensated.norm() / uncompensated.norm());
     EXPECT_LE(compensated.norm(), 0.10 * uncompensated.norm())
         << name << ": left " << compensated.transpose() << " of " << uncompensated.transpose();
   }
