@@ -104,7 +104,8 @@ struct SensorReport {
   std::optional<Eigen::Vector3d> seed_euler_xyz_rad, seed_scale, seed_offset;
   std::optional<Eigen::Vector3d> seed_euler_stddev_rad, seed_scale_stddev, seed_offset_stddev;
   // Parameters the motion does not determine ("scale_y", "offset_y", "lever_arm_z",
-  // "misalignment"); their values are not to be trusted.
+  // "misalignment", "g_sensitivity", "size_effect_y", "temperature",
+  // "temperature_offset_x", "temperature_scale_x"); their values are not to be trusted.
   std::vector<std::string> unidentified;
   double cost = 0;  // Σ loss over this sensor's residual components, unit²
   SensorTerms terms, terms_stddev;  // the optional terms fitted (FitOptions::terms) and their 1σ
@@ -158,6 +159,8 @@ struct FitResult {
 // "scale", "nonorthogonality_rad", "orientation_euler_rad", "offset_model" (seed),
 // "stddev" (object with the fields above), "unidentified", "warnings"; the top
 // level "base_tilt_stddev_rad" and, for several logs, "time_offset_per_log_s".
+// With FitOptions::terms also "g_sensitivity", "size_effect_m", "temperature"
+// (sensor_terms.hpp; docs/calibration-json.md).
 IMUCAL_EXPORT Result<FitResult> fit_calibration(const RunLog& log, const FitOptions& options = {});
 // Several runs of the same IMU: shared sensor parameters and base tilt, one τ per log.
 IMUCAL_EXPORT Result<FitResult> fit_calibration(std::span<const RunLog> logs, const FitOptions& options = {});
