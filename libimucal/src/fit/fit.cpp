@@ -74,6 +74,7 @@ std::string FitOptions::validate() const {
     return "encoder self-calibration needs the reference rates from the encoder (rate_source encoder)";
   for (const auto& s : sensors)
     if (!find_sensor(s)) return "unknown sensor '" + s + "' (expected acc1, acc2, gyr1, gyr2 or comp)";
+  if (auto e = terms.validate(); !e.empty()) return e;
   return reference.validate();
 }
 
@@ -164,6 +165,8 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
   };
   std::vector<GyroAcc> gacc(nb);
   std::vector<AccelAcc> aacc(nb);
+  std::vector<TermAcc> tacc(nb);
+  TermRows trows;
   const auto reset = [&] {
     for (std::size_t b = 0; b < nb; ++b) {
       for (int i = 0; i < 3; ++i) {
@@ -173,6 +176,7 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
       gacc[b].C = gacc[b].rs = 0;
       aacc[b].C.setZero();
       aacc[b].rs.setZero();
+      if (layout_.blocks[b].terms.ne) tacc[b].reset(layout_.blocks[b].terms.ne);
     }
   };
   Eigen::MatrixXd& N = out.ne.matrix_mut();
@@ -205,6 +209,7 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
           }
         }
       }
+      if (blk.terms.ne) tacc[b].scatter(blk.terms, blk.x0, sidx, ns, N, R);
       for (int r = 0; r < ns; ++r) {
         if (sidx[r] < 0) continue;
         R[sidx[r]] += blk.accel ? aacc[b].rs[r] : gacc[b].rs;
@@ -212,6 +217,20 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
           if (sidx[q] >= 0) N(sidx[r], sidx[q]) += blk.accel ? aacc[b].C(r, q) : gacc[b].C;
       }
     }
+  };
+  // One residual row's encoder columns against its other columns (those given and the
+  // optional terms' of trows), into N and R directly.
+  const auto encoder_row = [&](const Block& blk, int i, const int* idx0, const double* val0, int n0, double w,
+                               double rhs, double ei) {
+    int idx[10 + kMaxTermNnz];
+    double val[10 + kMaxTermNnz];
+    std::copy_n(idx0, n0, idx), std::copy_n(val0, n0, val);
+    int n = n0;
+    if (blk.terms.ne)
+      for (int a = 0; a < trows.n[i]; ++a) idx[n] = blk.terms.xe + trows.idx[i][a], val[n++] = trows.v[i][a];
+    encV = -encD.row(i).transpose();
+    add_encoder_columns(N, R, idx, val, n, q0, encV.data(), nq, w, rhs);
+    if (final) score.segment(q0, nq) += (w * ei) * encV;
   };
   for (std::size_t L = 0; L < logs_.size(); ++L) {
     const LogSamples& ls = logs_[L];
@@ -249,19 +268,24 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
       }
       const ShiftedState ss = state_at(m, k, m.t_s[k] + tau);
       ReferenceAt ref;
-      evaluate_reference(ss, up, upJ, g, any_accel, ref);
+      evaluate_reference(ss, up, upJ, g, any_accel || layout_.need_force, ref);
       if (nq > 0) {
         selfcal_->state_jacobian(L, m, k, m.t_s[k] + tau, encJ);
         encR.noalias() = reference_state_partials(ss, up, g) * encJ;  // d(ω, α, g_up)/dp
       }
-      // The unfiltered reference is kept for the residual statistics of the unfiltered samples.
+      // The unfiltered reference is kept for the residual statistics of the unfiltered
+      // samples, and for the gyros' g-sensitivity (their kernel is not the accelerometers').
       const bool filtered = matched && k >= half && k + half < m.size();
-      Eigen::Matrix3d K_raw;
-      Eigen::Vector3d g_up_raw;
+      ReferenceAt ref_raw;
       if (filtered) {
-        K_raw = ref.K, g_up_raw = ref.g_up;
+        ref_raw = ref;
         filter_accel_reference(terms, k, kernel, ss, ref);
       }
+      // d f(a)/dp, the specific force at the point a along the encoder parameters.
+      const auto force_partial = [&](const Eigen::Vector3d& w, const Eigen::Vector3d& a, int q) -> Eigen::Vector3d {
+        const Eigen::Vector3d dw = encR.block<3, 1>(0, q), da = encR.block<3, 1>(3, q);
+        return dw.cross(w.cross(a)) + w.cross(dw.cross(a)) + da.cross(a) + encR.block<3, 1>(6, q);
+      };
       for (std::size_t b = 0; b < nb; ++b) {
         const Block& blk = layout_.blocks[b];
         const Eigen::Vector3d& y = ls.y[blk.sensor][j];
@@ -274,17 +298,32 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
           refv = ref.omega;
           dref = ref.d_omega;
         }
-        const Eigen::Vector3d e = blk.map.M * y + blk.map.b - refv;
+        const bool with_terms = blk.terms.ne > 0;
+        const double temp_c = ls.temperature_c.empty() ? 0.0 : ls.temperature_c[blk.sensor][j];
+        if (with_terms) term_rows(blk.terms, blk.accel, blk.accel || !filtered ? ref : ref_raw, y, temp_c, trows);
+        // The terms are increments in x: their current value leaves the right-hand side.
+        const Eigen::Vector3d vterm = with_terms ? trows.value : Eigen::Vector3d::Zero();
+        const Eigen::Vector3d dterm = with_terms ? trows.d_tau : Eigen::Vector3d::Zero();
+        const Eigen::Vector3d e = blk.map.M * y + blk.map.b - refv + vterm;
         if (nq > 0) {
+          const Eigen::Vector3d& w = ref.omega;
           if (blk.accel) {
-            const Eigen::Vector3d& w = ref.omega;
+            // Size effect: axes y and z sense the force at r + δ_y, r + δ_z.
+            Eigen::Vector3d arm[3] = {blk.r, blk.r, blk.r};
+            if (with_terms && blk.terms.es >= 0)
+              for (int i = 1; i < 3; ++i) arm[i] += blk.terms.p.segment<3>(blk.terms.es + 3 * (i - 1));
             for (int q = 0; q < nq; ++q) {
-              const Eigen::Vector3d dw = encR.block<3, 1>(0, q), da = encR.block<3, 1>(3, q);
-              encD.col(q) = dw.cross(w.cross(blk.r)) + w.cross(dw.cross(blk.r)) + da.cross(blk.r) +
-                            encR.block<3, 1>(6, q);
+              const Eigen::Vector3d d0 = force_partial(w, arm[0], q);
+              for (int i = 0; i < 3; ++i) encD(i, q) = arm[i] == arm[0] ? d0[i] : force_partial(w, arm[i], q)[i];
             }
           } else {
             encD = encR.topRows<3>();
+            if (with_terms && blk.terms.eg >= 0) {
+              // ω_cal gains G·f: its part along p.
+              Eigen::Matrix3d G;
+              for (int i = 0; i < 3; ++i) G.row(i) = blk.terms.p.segment<3>(blk.terms.eg + 3 * i).transpose();
+              for (int q = 0; q < nq; ++q) encD.col(q) -= G * force_partial(w, blk.terms.g_position, q);
+            }
           }
         }
         const Eigen::Vector4d z(y[0], y[1], y[2], 1.0);
@@ -296,8 +335,10 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
           const Eigen::Vector4d wz = w * z;
           if (blk.accel) {
             Eigen::Matrix<double, 6, 1> sv;
-            sv << -ref.K(i, 0), -ref.K(i, 1), -ref.K(i, 2), -ref.g_up_tilt(i, 0), -ref.g_up_tilt(i, 1), -dref[i];
-            const double rhs = ref.g_up[i];
+            sv << -ref.K(i, 0), -ref.K(i, 1), -ref.K(i, 2), -ref.g_up_tilt(i, 0), -ref.g_up_tilt(i, 1),
+                -dref[i] + dterm[i];
+            const double rhs = ref.g_up[i] - vterm[i];
+            if (with_terms) tacc[b].add(i, trows, w, z, sv.data(), 6, rhs);
             AccelAcc& acc = aacc[b];
             acc.A[i].noalias() += wz * z.transpose();
             acc.B[i].noalias() += wz * sv.transpose();
@@ -309,9 +350,7 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
                                    blk.x0 + 12,    blk.x0 + 13,        blk.x0 + 14,
                                    layout_.tilt,   layout_.tilt >= 0 ? layout_.tilt + 1 : -1, xt};
               const double val[10] = {z[0], z[1], z[2], z[3], sv[0], sv[1], sv[2], sv[3], sv[4], sv[5]};
-              encV = -encD.row(i).transpose();
-              add_encoder_columns(N, R, idx, val, 10, q0, encV.data(), nq, w, rhs);
-              if (final) score.segment(q0, nq) += (w * e[i]) * encV;
+              encoder_row(blk, i, idx, val, 10, w, rhs, e[i]);
             }
             if (final) {
               const double we = w * e[i];
@@ -322,7 +361,8 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
               if (xt >= 0) score[xt] += we * sv[5];
             }
           } else {
-            const double sv = -dref[i], rhs = ref.omega[i];
+            const double sv = -dref[i] + dterm[i], rhs = ref.omega[i] - vterm[i];
+            if (with_terms) tacc[b].add(i, trows, w, z, &sv, 1, rhs);
             GyroAcc& acc = gacc[b];
             acc.A[i].noalias() += wz * z.transpose();
             acc.B[i] += wz * sv;
@@ -332,9 +372,7 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
             if (nq > 0) {
               const int idx[5] = {blk.x0 + 3 * i, blk.x0 + 3 * i + 1, blk.x0 + 3 * i + 2, blk.x0 + 9 + i, xt};
               const double val[5] = {z[0], z[1], z[2], z[3], sv};
-              encV = -encD.row(i).transpose();
-              add_encoder_columns(N, R, idx, val, 5, q0, encV.data(), nq, w, rhs);
-              if (final) score.segment(q0, nq) += (w * e[i]) * encV;
+              encoder_row(blk, i, idx, val, 5, w, rhs, e[i]);
             }
             if (final) {
               const double we = w * e[i];
@@ -343,13 +381,21 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
               if (xt >= 0) score[xt] += we * sv;
             }
           }
+          if (final && with_terms)
+            for (int a = 0; a < trows.n[i]; ++a) score[blk.terms.xe + trows.idx[i][a]] += w * e[i] * trows.v[i][a];
         }
         if (ls.y_raw.empty()) {
           out.sum_abs[b] += e.cwiseAbs();
           out.sum_sq[b] += e.cwiseAbs2();
         } else {
-          const Eigen::Vector3d raw_ref = !blk.accel ? ref.omega : filtered ? Eigen::Vector3d(K_raw * blk.r + g_up_raw) : refv;
-          const Eigen::Vector3d e_raw = blk.map.M * ls.y_raw[blk.sensor][j] + blk.map.b - raw_ref;
+          const Eigen::Vector3d& y_raw = ls.y_raw[blk.sensor][j];
+          const ReferenceAt& rr = filtered ? ref_raw : ref;
+          const Eigen::Vector3d raw_ref = blk.accel ? Eigen::Vector3d(rr.K * blk.r + rr.g_up) : ref.omega;
+          Eigen::Vector3d e_raw = blk.map.M * y_raw + blk.map.b - raw_ref;
+          if (with_terms) {
+            term_rows(blk.terms, blk.accel, rr, y_raw, temp_c, trows);
+            e_raw += trows.value;
+          }
           out.sum_abs[b] += e_raw.cwiseAbs();
           out.sum_sq[b] += e_raw.cwiseAbs2();
         }
@@ -401,6 +447,11 @@ void Engine::make_layout(const std::vector<FitModel>& models) {
   if (options_.fit_time_offset && options_.time_offset_bound_s > 0)
     for (auto& v : layout_.tau) v = x++;
   if (selfcal_ && selfcal_->size() > 0) layout_.encoder = x, layout_.encoder_n = selfcal_->size(), x += selfcal_->size();
+  for (Block& b : layout_.blocks) {
+    configure_terms(b.terms, b.name, b.accel, b.sensor, logs_, options_.terms);
+    if (b.terms.ne) b.terms.xe = x, x += b.terms.ne;
+    layout_.need_force = layout_.need_force || b.terms.eg >= 0;
+  }
   layout_.P = x;
   layout_.T = t + (x - layout_.tail_x0);
 }
@@ -487,6 +538,7 @@ RunOutput Engine::run(const std::vector<FitModel>& models) {
     b.map.M.setZero();
     b.r.setZero();
     b.sigma.setOnes();
+    b.terms.p.setZero(b.terms.ne);
   }
   const double bound = options_.time_offset_bound_s;
   const bool robust = options_.loss != RobustLoss::none;
@@ -546,6 +598,7 @@ RunOutput Engine::run(const std::vector<FitModel>& models) {
         b.map.b[i] = x[b.x0 + 9 + i];
       }
       if (b.accel) b.r = x.segment<3>(b.x0 + 12);
+      if (b.terms.ne) b.terms.p += x.segment(b.terms.xe, b.terms.ne);
     }
     if (layout_.tilt >= 0) {
       const Eigen::Vector2d step = x.segment<2>(layout_.tilt);

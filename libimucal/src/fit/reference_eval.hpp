@@ -149,26 +149,38 @@ inline Eigen::Vector3d specific_force_rate(const ReferenceAt& ref, const Eigen::
 // are functions of the angles and rates are filtered with the measurement's kernel;
 // the part linear in the axes' angular accelerations (c·a_out, a_in, s·a_out) is
 // not, because the differentiator's acceleration already carries that smoothing.
+// Its factors c, s = cos, sin(inner angle) are filtered, though: the sample sees
+// k∗(c·a_out), and with a_out smooth over the window that is (k∗c)·(k∗a_out), while
+// c·(k∗a_out) leaves an error of order a_out·c″·(the kernel's second moment) that
+// biases the lever arms (≈ 0.25 mm at the 0.24 s window on a rotating inner axis).
 struct SmoothAccelTerms {
   Eigen::Matrix3d K_rate, dK_rate;  // [ω]×² + [α_ωω]× and d/dτ
   Eigen::Vector3d g_up, d_g_up;
   Eigen::Matrix<double, 3, 2> g_up_tilt;
+  Eigen::Vector2d cs, d_cs;         // cos, sin of the inner angle and d/dτ
 };
 
-inline Eigen::Vector3d axis_accel_part(const ShiftedState& st, Eigen::Vector3d* d_part) {
+inline Eigen::Vector2d inner_cos_sin(const ShiftedState& st, Eigen::Vector2d* d_cs) {
+  const double c = std::cos(st.s.inner_rad), sn = std::sin(st.s.inner_rad);
+  if (d_cs) *d_cs = Eigen::Vector2d(-sn * st.d_inner_rad, c * st.d_inner_rad);
+  return Eigen::Vector2d(c, sn);
+}
+
+inline Eigen::Vector3d axis_accel_part(const ShiftedState& st, const Eigen::Vector2d& cs, const Eigen::Vector2d& d_cs,
+                                       Eigen::Vector3d* d_part) {
   const auto& s = st.s;
-  const double c = std::cos(s.inner_rad), sn = std::sin(s.inner_rad);
   const double ao = s.outer_accel_rad_s2, ai = s.inner_accel_rad_s2;
   if (d_part)
-    *d_part = Eigen::Vector3d(-sn * st.d_inner_rad * ao + c * st.d_outer_accel, st.d_inner_accel,
-                              c * st.d_inner_rad * ao + sn * st.d_outer_accel);
-  return Eigen::Vector3d(c * ao, ai, sn * ao);
+    *d_part = Eigen::Vector3d(d_cs[0] * ao + cs[0] * st.d_outer_accel, st.d_inner_accel,
+                              d_cs[1] * ao + cs[1] * st.d_outer_accel);
+  return Eigen::Vector3d(cs[0] * ao, ai, cs[1] * ao);
 }
 
 inline SmoothAccelTerms smooth_accel_terms(const ShiftedState& st, const ReferenceAt& ref) {
-  Eigen::Vector3d d_lin;
-  const Eigen::Vector3d lin = axis_accel_part(st, &d_lin);
   SmoothAccelTerms t;
+  t.cs = inner_cos_sin(st, &t.d_cs);
+  Eigen::Vector3d d_lin;
+  const Eigen::Vector3d lin = axis_accel_part(st, t.cs, t.d_cs, &d_lin);
   t.K_rate = ref.K - skew(lin);
   t.dK_rate = ref.dK - skew(d_lin);
   t.g_up = ref.g_up;
@@ -184,14 +196,16 @@ inline void filter_accel_reference(const std::vector<SmoothAccelTerms>& terms, s
   const int half = static_cast<int>(kernel.size() / 2);
   SmoothAccelTerms f;
   f.K_rate.setZero(), f.dK_rate.setZero(), f.g_up.setZero(), f.d_g_up.setZero(), f.g_up_tilt.setZero();
+  f.cs.setZero(), f.d_cs.setZero();
   for (int j = -half; j <= half; ++j) {
     const SmoothAccelTerms& t = terms[k + j];
     const double w = kernel[j + half];
     f.K_rate += w * t.K_rate, f.dK_rate += w * t.dK_rate;
     f.g_up += w * t.g_up, f.d_g_up += w * t.d_g_up, f.g_up_tilt += w * t.g_up_tilt;
+    f.cs += w * t.cs, f.d_cs += w * t.d_cs;
   }
   Eigen::Vector3d d_lin;
-  const Eigen::Vector3d lin = axis_accel_part(st, &d_lin);
+  const Eigen::Vector3d lin = axis_accel_part(st, f.cs, f.d_cs, &d_lin);
   ref.K = f.K_rate + skew(lin);
   ref.dK = f.dK_rate + skew(d_lin);
   ref.g_up = f.g_up;

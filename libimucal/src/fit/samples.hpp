@@ -44,6 +44,7 @@ struct LogSamples {
   // Matched filter: the unfiltered raw values ([sensor][row] as y), for the residual
   // statistics people read (those validate reports); empty when not filtered.
   std::vector<std::vector<Eigen::Vector3d>> y_raw;
+  std::vector<std::vector<double>> temperature_c;  // [sensor][row], temperature terms only
 };
 
 // The integer range of a sensor kind's raw values.

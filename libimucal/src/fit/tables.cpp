@@ -3,6 +3,8 @@
 #include <imucal/fit.hpp>
 #include <imucal/kinematics.hpp>
 
+#include "terms.hpp"
+
 namespace imucal {
 
 std::string calibration_table(const Calibration& c) {
@@ -70,7 +72,7 @@ std::string fit_table(const FitSummary& sum) {
     }
   }
   if (!sum.encoder.empty()) s += "encoder self-calibration (error of the reading, e = reading - true):\n" + encoder_harmonics_table(sum);
-  return s;
+  return s + detail::terms_table(sum);
 }
 
 std::string model_comparison_table(const FitSummary& sum) {
