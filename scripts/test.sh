@@ -2,13 +2,12 @@
 # Installs what is missing, builds with warnings as errors, runs every test; then
 # builds again with AddressSanitizer + UBSan and runs the tests there too; then a
 # small ThreadSanitizer build runs the threaded parts' tests (ctest label `threads`);
-# with --fuzz, finally each libFuzzer target runs for a bounded time (scripts/fuzz.sh, clang 16).
+# finally each libFuzzer target runs for a bounded time (scripts/fuzz.sh, clang 16; 4 × 25 s).
 # Prints the time of each stage at the end.
-# Usage: scripts/test.sh [--no-sanitize] [--no-tsan] [--fuzz] [--fuzz-seconds N]
+# Usage: scripts/test.sh [--no-sanitize] [--no-tsan] [--no-fuzz] [--fuzz-seconds N]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-# The fuzz stage is off until the run-log round-trip crash it found is fixed (issue note).
-sanitize=1 tsan=1 fuzz=0 fuzz_secs=25
+sanitize=1 tsan=1 fuzz=1 fuzz_secs=25
 while [[ $# -gt 0 ]]; do
   case $1 in
     --no-sanitize) sanitize=0 ;;
