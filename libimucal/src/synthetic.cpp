@@ -109,6 +109,34 @@ std::map<std::string, SensorTruth> default_imu_truth(std::uint64_t seed) {
   return s;
 }
 
+void add_example_terms(std::map<std::string, SensorTruth>& sensors, const ExampleTerms& terms, std::uint64_t seed) {
+  std::mt19937_64 rng(seed * 104729 + 3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const auto sign = [&] { return u(rng) < 0 ? -1.0 : 1.0; };
+  for (auto& [name, s] : sensors) {
+    if (s.kind == SensorKind::gyro && terms.gsens_deg_s_g > 0)
+      for (int i = 0; i < 9; ++i)
+        s.g_sensitivity(i / 3, i % 3) = terms.gsens_deg_s_g * kDegToRad / kStandardGravity * u(rng);
+    if (s.kind == SensorKind::accel && terms.size_effect_m > 0) {
+      s.size_effect_m.setZero();
+      for (int i = 1; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) s.size_effect_m(i, j) = terms.size_effect_m * u(rng);
+    }
+    if (terms.temperature && s.kind != SensorKind::mag) {
+      const bool gyro = s.kind == SensorKind::gyro;
+      const double off = gyro ? 0.03 * kDegToRad : 0.5e-3 * kStandardGravity;  // per °C
+      const double scale = gyro ? 200e-6 : 150e-6;                               // per °C
+      TemperatureModel t;
+      t.reference_c = terms.reference_c;
+      Eigen::Vector3d o, k;
+      for (int i = 0; i < 3; ++i) o[i] = off * sign(), k[i] = scale * sign();
+      t.offset.push_back(o);
+      t.matrix.push_back(Eigen::Matrix3d(k.cwiseProduct(s.map.M.diagonal()).asDiagonal()));
+      s.temperature = t;
+    }
+  }
+}
+
 std::vector<RateSegment> multi_rate_schedule(double duration_s) {
   // Levels around the seed's 80/100 °/s, with its 40/60 and 120/140 tests; each
   // axis reverses and changes level, and each also holds still while the other

@@ -465,6 +465,39 @@ TEST(VirtualGimbalOptions, PartialConfigLayersOverTheSeedsDefaults) {
   EXPECT_EQ(o->sensors.at("acc1").map.b, d.sensors.at("acc1").map.b);
 }
 
+// The optional terms in the calibration JSON's form: read into the truth, written back.
+TEST(VirtualGimbalOptions, SensorTermsAreReadInTheCalibrationForm) {
+  auto o = VirtualGimbalOptions::from_json(
+      R"({"sensors": {"gyr1": {"g_sensitivity": [[1e-3, 0, 0], [0, -2e-3, 0], [0, 0, 5e-4]]},
+                      "acc1": {"size_effect_m": [[0, 0, 0], [1.5e-3, 0, 0], [0, 0, 2e-3]],
+                               "temperature": {"reference_c": 25, "offset": [[0.005, -0.004, 0.003]],
+                                               "matrix": [[[1e-7, 0, 0], [0, 2e-7, 0], [0, 0, -1e-7]]]}}}})",
+      "terms.json");
+  ASSERT_TRUE(o) << o.error().what();
+  const auto& g = o->sensors.at("gyr1");
+  EXPECT_EQ(g.g_sensitivity(1, 1), -2e-3);
+  const auto& a = o->sensors.at("acc1");
+  EXPECT_EQ(a.size_effect_m(2, 2), 2e-3);
+  ASSERT_EQ(a.temperature.degree(), 1);
+  EXPECT_EQ(a.temperature.offset[0][1], -0.004);
+  EXPECT_EQ(a.temperature.matrix[0](1, 1), 2e-7);
+  auto back = VirtualGimbalOptions::from_json(o->to_json(), "again");
+  ASSERT_TRUE(back) << back.error().what();
+  EXPECT_EQ(back->to_json(), o->to_json());
+  EXPECT_EQ(back->sensors.at("acc1").size_effect_m, a.size_effect_m);
+
+  auto wrong = VirtualGimbalOptions::from_json(R"({"sensors": {"acc1": {"g_sensitivity": [[0,0,0],[0,0,0],[0,0,0]]}}})",
+                                               "bad.json");
+  ASSERT_FALSE(wrong);
+  EXPECT_NE(wrong.error().message.find("sensors.acc1.g_sensitivity: only gyroscopes"), std::string::npos)
+      << wrong.error().message;
+  auto short_row = VirtualGimbalOptions::from_json(R"({"sensors": {"gyr2": {"g_sensitivity": [[0,0],[0,0,0],[0,0,0]]}}})",
+                                                   "bad.json");
+  ASSERT_FALSE(short_row);
+  EXPECT_NE(short_row.error().message.find("sensors.gyr2.g_sensitivity[0]"), std::string::npos)
+      << short_row.error().message;
+}
+
 TEST(VirtualGimbalOptions, UnknownKeysAndBadValuesAreNamed) {
   auto a = VirtualGimbalOptions::from_json(R"({"servo_x": {"max_rate_dps": 10}})", "typo.json");
   ASSERT_FALSE(a);

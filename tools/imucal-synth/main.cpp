@@ -19,7 +19,8 @@ int main(int argc, char** argv) {
   std::vector<double> tilt_mrad = {1.5, -0.8};
   std::vector<double> constant_rate_deg_s;
   std::uint64_t seed = 1, truth_seed = 0;
-  bool no_mag = false;
+  bool no_mag = false, temp_coefficients = false;
+  double gsens_deg_s_g = 0, size_effect_mm = 0, temperature_c = 25, self_heating_c = 0, self_heating_s = 60;
   app.add_option("-o,--output", out, "Run log to write (gimbal-log/1 CSV)")->required();
   app.add_option("--truth-out", truth_out, "Write the true parameters here (calibration JSON)");
   app.add_option("--matlab", matlab, "Also write the run as a Matlab/Octave .m script");
@@ -42,11 +43,30 @@ int main(int argc, char** argv) {
                  "Seed of the sensor truth only (default: --seed); another --seed with the same truth seed "
                  "is a second run of the same IMU");
   app.add_flag("--no-mag", no_mag, "Leave the magnetometer out");
+  app.add_option("--gsens-deg-s-g", gsens_deg_s_g,
+                 "Give each gyro a g-sensitivity, elements up to this, deg/s per g (0.1 is MEMS-typical)")
+      ->check(CLI::Range(0.0, 10.0));
+  app.add_option("--size-effect-mm", size_effect_mm,
+                 "Place each accelerometer's y and z axes up to this far (per coordinate) from its x axis, mm")
+      ->check(CLI::Range(0.0, 20.0));
+  app.add_flag("--temp-coefficients", temp_coefficients,
+               "Give the gyros and accelerometers datasheet-class temperature coefficients around 25 degC "
+               "(offset 0.03 deg/s and 0.5 mg per degC, scale 200 and 150 ppm per degC)");
+  app.add_option("--temperature-c", temperature_c, "Board temperature at the start of the run, degC")
+      ->capture_default_str()
+      ->check(CLI::Range(-40.0, 85.0));
+  app.add_option("--self-heating-c", self_heating_c, "Warming during the run: T = T0 + this * (1 - exp(-t/tau)), degC")
+      ->capture_default_str()
+      ->check(CLI::Range(-20.0, 40.0));
+  app.add_option("--self-heating-s", self_heating_s, "Time constant tau of the warming, s")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.footer(
       "Examples:\n"
       "  imucal-synth -o run.csv --truth-out truth.json\n"
       "  imucal-synth -o run.csv --duration-s 600 --seed 7 --encoder-error-deg 2\n"
-      "  imucal-synth -o run2.csv --seed 8 --truth-seed 7   # the same IMU, another run\n\n" +
+      "  imucal-synth -o run2.csv --seed 8 --truth-seed 7   # the same IMU, another run\n"
+      "  imucal-synth -o warm.csv --seed 9 --truth-seed 7 --temp-coefficients --temperature-c 35 --self-heating-c 2\n\n" +
       cli::exit_codes_help(false, false));
   if (const int rc = cli::parse(app, argc, argv); rc >= 0) return rc;
 
@@ -62,6 +82,13 @@ int main(int argc, char** argv) {
   o.encoder_y = imucal::realistic_encoder(encoder_error_deg, 1.7);
   for (auto& [name, s] : o.sensors) s.time_offset_s = time_offset_ms * 1e-3;
   o.base_tilt_rad = Eigen::Vector2d(tilt_mrad[0] * 1e-3, tilt_mrad[1] * 1e-3);
+  imucal::add_example_terms(o.sensors,
+                            {.gsens_deg_s_g = gsens_deg_s_g, .size_effect_m = size_effect_mm * 1e-3,
+                             .temperature = temp_coefficients, .reference_c = 25.0},
+                            truth_seed ? truth_seed : seed);
+  o.temperature_c = temperature_c;
+  o.temperature_rise_c = self_heating_c;
+  o.temperature_time_constant_s = self_heating_s;
   if (const auto err = o.validate(); !err.empty()) {
     fmt::print(stderr, "imucal-synth: {}\n", err);
     return cli::kUsage;

@@ -15,6 +15,7 @@
 #include <gimbal/frame_codec.hpp>
 #include <gimbal/virtual_gimbal.hpp>
 #include <imucal/kinematics.hpp>
+#include <imucal/sensor_terms.hpp>
 #include <imucal/sensors.hpp>
 
 namespace gimbal {
@@ -197,6 +198,29 @@ void read_sensor(const json& j, const std::string& where, imucal::SensorTruth& s
   r.number("time_offset_s", s.time_offset_s);
   r.integer("raw_min", s.raw_min);
   r.integer("raw_max", s.raw_max);
+  // The optional terms, in the calibration JSON's form (sensor_terms.hpp), so a
+  // fitted calibration's fields can be pasted in as the truth.
+  imucal::SensorCalibration terms_cal;
+  terms_cal.kind = s.kind;
+  for (const char* key : {"g_sensitivity", "g_sensitivity_position_m", "size_effect_m", "temperature"})
+    if (const json* t = r.get(key)) {
+      json v = *t;
+      // The sim knows each chip's temperature column: the config may leave it out.
+      if (std::string_view(key) == "temperature" && v.is_object() && !v.contains("column"))
+        v["column"] = std::string(imucal::default_temperature_column(where.substr(where.rfind('.') + 1)));
+      terms_cal.extra[key] = v.dump();
+    }
+  if (!terms_cal.extra.empty()) {
+    if (terms_cal.extra.contains("g_sensitivity_position_m") && !terms_cal.extra.contains("g_sensitivity"))
+      throw ParseError{r.path("g_sensitivity_position_m") + ": needs g_sensitivity"};
+    auto t = imucal::sensor_terms(terms_cal, where);
+    if (!t) throw ParseError{t.error().message};
+    if (terms_cal.extra.contains("temperature") && !t->temperature)
+      throw ParseError{r.path("temperature") + ": expected \"reference_c\" and \"offset\" and/or \"matrix\" coefficients"};
+    if (t->g_sensitivity) s.g_sensitivity = *t->g_sensitivity, s.lever_arm_m = t->g_sensitivity_position_m;
+    if (t->size_effect_m) s.size_effect_m = *t->size_effect_m;
+    if (t->temperature) s.temperature = *t->temperature;
+  }
   r.finish();
 }
 
@@ -413,6 +437,13 @@ std::string VirtualGimbalOptions::to_json() const {
                {"raw_min", s.raw_min},
                {"raw_max", s.raw_max}};
     if (s.kind == imucal::SensorKind::accel) js["lever_arm_m"] = vec_json<3>(s.lever_arm_m);
+    imucal::SensorTerms terms;
+    if (!s.g_sensitivity.isZero()) terms.g_sensitivity = s.g_sensitivity, terms.g_sensitivity_position_m = s.lever_arm_m;
+    if (!s.size_effect_m.isZero()) terms.size_effect_m = s.size_effect_m;
+    if (!s.temperature.offset.empty() || !s.temperature.matrix.empty()) terms.temperature = s.temperature;
+    imucal::SensorCalibration terms_cal;
+    imucal::set_sensor_terms(terms_cal, terms);
+    for (const auto& [key, text] : terms_cal.extra) js[key] = json::parse(text);
     sensors_j[name] = js;
   }
   for (const auto& info : imucal::known_sensors())

@@ -65,6 +65,21 @@ IMUCAL_EXPORT SensorCalibration truth_calibration(const SensorTruth& s, std::str
 // accelerometers 4–5 cm from the gimbal centre.
 IMUCAL_EXPORT std::map<std::string, SensorTruth> default_imu_truth(std::uint64_t seed);
 
+// Optional terms for a default_imu_truth(), randomised per seed (imucal-synth, tests):
+// each gyro a g-sensitivity with elements up to gsens_deg_s_g (°/s per g); each
+// accelerometer's y and z axes up to size_effect_m (per coordinate) from its x axis;
+// with temperature, datasheet-class coefficients of degree 1 around reference_c:
+// gyro offset up to 0.03 °/s/°C and scale 200 ppm/°C, accelerometer 0.5 mg/°C and
+// 150 ppm/°C (their signs random).
+struct ExampleTerms {
+  double gsens_deg_s_g = 0.0;
+  double size_effect_m = 0.0;
+  bool temperature = false;
+  double reference_c = 25.0;
+};
+IMUCAL_EXPORT void add_example_terms(std::map<std::string, SensorTruth>& sensors, const ExampleTerms& terms,
+                                     std::uint64_t seed);
+
 // One segment of a rate schedule: both axes' commanded rates, held for duration_s.
 struct RateSegment {
   double duration_s = 1.0;
