@@ -21,9 +21,10 @@ constexpr int kSeeds = 20;
 constexpr double kTau = 3e-3;
 constexpr double kTauSystematicS = 0.15e-3;
 constexpr double kRunS = 36.0;
-// The lever arm along y carries a systematic error of ≈ −0.25 mm on these 36 s runs
-// with the matched filter (docs/calibration-model.md, "Matched filter"): outside what
-// σ claims, so it is checked against 2σ plus this allowance, as τ is.
+// The lever arm along y carries a systematic error of ≈ −0.15 mm on these 36 s runs
+// with the matched filter (mean over 20 seeds; −0.19 mm before the inner angle's
+// cos/sin were filtered too; docs/calibration-model.md, "Matched filter"): outside
+// what σ claims, so it is checked against 2σ plus this allowance, as τ is.
 constexpr double kLeverSystematicM = 0.3e-3;
 // 95 % expected; the band allows for the estimated σ's own scatter (≈ 70 time
 // blocks per run) and the finite number of seeds.
@@ -44,6 +45,8 @@ TEST(FitHonesty, TwoSigmaCoversAbout95PercentOfErrors) {
   std::map<std::string, Tally> groups;
   Tally all;
   std::vector<double> tau_errors;
+  Eigen::Vector3d lever_mean = Eigen::Vector3d::Zero(), lever_sq = Eigen::Vector3d::Zero();
+  int levers = 0;
   for (int seed = 1; seed <= kSeeds; ++seed) {
     SyntheticOptions o;
     o.seed = static_cast<std::uint64_t>(seed) + 100;
@@ -70,6 +73,10 @@ TEST(FitHonesty, TwoSigmaCoversAbout95PercentOfErrors) {
         for (int c = 0; c < 3; ++c)
           add(kind + (i == c ? " scale" : " cross"), est.map.M(i, c) - truth.map.M(i, c), rep.matrix_stddev(i, c));
         add(kind + " offset", est.map.b[i] - truth.map.b[i], rep.offset_stddev[i]);
+        if (est.lever_arm_m && i == 0) {
+          const Eigen::Vector3d d = *est.lever_arm_m - *truth.lever_arm_m;
+          lever_mean += d, lever_sq += d.cwiseAbs2(), ++levers;
+        }
         if (est.lever_arm_m)
           add("lever arm",
               std::max(0.0, std::abs((*est.lever_arm_m)[i] - (*truth.lever_arm_m)[i]) - kLeverSystematicM),
@@ -91,6 +98,11 @@ TEST(FitHonesty, TwoSigmaCoversAbout95PercentOfErrors) {
   double tau_mean = 0;
   for (double e : tau_errors) tau_mean += e / static_cast<double>(tau_errors.size());
   std::cout << fmt::format("tau: mean error {:+.3f} ms over {} seeds\n", tau_mean * 1e3, tau_errors.size());
+  lever_mean /= levers;
+  const Eigen::Vector3d lever_sd = (lever_sq / levers - lever_mean.cwiseAbs2()).cwiseMax(0.0).cwiseSqrt();
+  std::cout << fmt::format("lever arm: mean error x {:+.3f} y {:+.3f} z {:+.3f} mm, scatter {:.3f} {:.3f} {:.3f} mm\n",
+                           lever_mean[0] * 1e3, lever_mean[1] * 1e3, lever_mean[2] * 1e3, lever_sd[0] * 1e3,
+                           lever_sd[1] * 1e3, lever_sd[2] * 1e3);
   EXPECT_GE(all.share(), kMinCoverage);
   EXPECT_LE(all.share(), kMaxCoverage);
   // No group may be badly over-confident on its own.
