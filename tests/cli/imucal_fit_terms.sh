@@ -74,6 +74,15 @@ for n in ("acc1", "acc2"):
 sys.exit(0 if ok else 1)
 PY
 check "held-out accelerometer errors smaller with the model" 0 $?
+# Outside the fitted range (45 degC) apply and validate still work, and say so.
+"$bin/imucal-synth" -o "$tmp/hot.csv" --duration-s 12 --seed 60 --truth-seed 7 --no-mag --temp-coefficients \
+  --temperature-c 45 2>/dev/null
+"$bin/imucal-fit" apply "$tmp/temp.json" "$tmp/hot.csv" -o "$tmp/hot_cal.csv" 2>"$tmp/hot.err"
+check "apply at 45 degC succeeds" 0 $?
+expect_text "apply warns of extrapolation" "$tmp/hot.err" "gyr1: [0-9]+ samples at 4[5-7].[0-9] to .* outside the temperature model's fitted range"
+"$bin/imucal-fit" validate "$tmp/temp.json" "$tmp/hot.csv" >/dev/null 2>"$tmp/hotv.err"
+check "validate at 45 degC succeeds" 0 $?
+expect_text "validate warns of extrapolation" "$tmp/hotv.err" "acc1: .* outside the temperature model's fitted range"
 
 [[ $fails -eq 0 ]] && echo "imucal_fit_terms.sh: all checks passed" || echo "imucal_fit_terms.sh: $fails checks failed"
 exit $(( fails > 0 ))
