@@ -172,10 +172,8 @@ TEST(SensorTerms, AccelerometerSizeEffectRecoveredWithinThreeSigma) {
   const SyntheticRun run = generate_synthetic_run(o);
   FitOptions fo;
   fo.terms.size_effect = true;
-  // Without the ramps: where the servo's acceleration steps, the matched filter's
-  // approximations (calibration-model.md) still bias each axis's arm by ≈ 0.3 mm,
-  // 3-4 σ of this fine-encoder run (≈ 1.5 mm without the matched filter).
-  fo.settle_s = 0.5;
+  // The ramps are kept: with the matched filter they no longer bias the arms (≈ 1.5 mm,
+  // 3-4 σ, without it, and ≈ 0.3 mm before the cos/sin·α_out products were filtered).
   const auto r = fit_calibration(run.log, fo);
   ASSERT_TRUE(r) << r.error().what();
   ASSERT_TRUE(r->summary.usable()) << r->summary.full();

@@ -21,10 +21,10 @@ constexpr int kSeeds = 20;
 constexpr double kTau = 3e-3;
 constexpr double kTauSystematicS = 0.15e-3;
 constexpr double kRunS = 36.0;
-// The lever arm along y carries a systematic error of ≈ −0.15 mm on these 36 s runs
-// with the matched filter (mean over 20 seeds; −0.19 mm before the inner angle's
-// cos/sin were filtered too; docs/calibration-model.md, "Matched filter"): outside
-// what σ claims, so it is checked against 2σ plus this allowance, as τ is.
+// The lever arm along y carries a systematic error of ≈ −0.13 mm on these 36 s runs
+// (mean over 20 seeds; −0.19 mm before the matched filter filtered the cos/sin·α_out
+// products; docs/calibration-model.md, "Matched filter"): outside what σ claims, so
+// it is checked against 2σ plus this allowance, as τ is.
 constexpr double kLeverSystematicM = 0.3e-3;
 // 95 % expected; the band allows for the estimated σ's own scatter (≈ 70 time
 // blocks per run) and the finite number of seeds.

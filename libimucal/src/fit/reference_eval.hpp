@@ -148,16 +148,17 @@ inline Eigen::Vector3d specific_force_rate(const ReferenceAt& ref, const Eigen::
 // The accelerometer reference split for the matched filter (samples.hpp): terms that
 // are functions of the angles and rates are filtered with the measurement's kernel;
 // the part linear in the axes' angular accelerations (c·a_out, a_in, s·a_out) is
-// not, because the differentiator's acceleration already carries that smoothing.
-// Its factors c, s = cos, sin(inner angle) are filtered, though: the sample sees
-// k∗(c·a_out), and with a_out smooth over the window that is (k∗c)·(k∗a_out), while
-// c·(k∗a_out) leaves an error of order a_out·c″·(the kernel's second moment) that
-// biases the lever arms (≈ 0.25 mm at the 0.24 s window on a rotating inner axis).
+// not, because the differentiator's acceleration already carries that smoothing —
+// but the sample sees k∗(c·a_out), not c·(k∗a_out): that product is filtered too
+// (filter_accel_reference), else an error of order the kernel's second moment times
+// (c·a_out)″ biases the arms (≈ 0.25 mm at the 0.24 s window, rotating inner axis).
 struct SmoothAccelTerms {
   Eigen::Matrix3d K_rate, dK_rate;  // [ω]×² + [α_ωω]× and d/dτ
   Eigen::Vector3d g_up, d_g_up;
   Eigen::Matrix<double, 3, 2> g_up_tilt;
   Eigen::Vector2d cs, d_cs;         // cos, sin of the inner angle and d/dτ
+  Eigen::Vector2d csa, d_csa;       // (cos, sin)·α̂_out and d/dτ
+  double ao = 0, d_ao = 0;          // α̂_out and d/dτ
 };
 
 inline Eigen::Vector2d inner_cos_sin(const ShiftedState& st, Eigen::Vector2d* d_cs) {
@@ -179,6 +180,8 @@ inline Eigen::Vector3d axis_accel_part(const ShiftedState& st, const Eigen::Vect
 inline SmoothAccelTerms smooth_accel_terms(const ShiftedState& st, const ReferenceAt& ref) {
   SmoothAccelTerms t;
   t.cs = inner_cos_sin(st, &t.d_cs);
+  t.ao = st.s.outer_accel_rad_s2, t.d_ao = st.d_outer_accel;
+  t.csa = t.cs * t.ao, t.d_csa = t.d_cs * t.ao + t.cs * t.d_ao;
   Eigen::Vector3d d_lin;
   const Eigen::Vector3d lin = axis_accel_part(st, t.cs, t.d_cs, &d_lin);
   t.K_rate = ref.K - skew(lin);
@@ -196,16 +199,22 @@ inline void filter_accel_reference(const std::vector<SmoothAccelTerms>& terms, s
   const int half = static_cast<int>(kernel.size() / 2);
   SmoothAccelTerms f;
   f.K_rate.setZero(), f.dK_rate.setZero(), f.g_up.setZero(), f.d_g_up.setZero(), f.g_up_tilt.setZero();
-  f.cs.setZero(), f.d_cs.setZero();
+  f.cs.setZero(), f.d_cs.setZero(), f.csa.setZero(), f.d_csa.setZero();
   for (int j = -half; j <= half; ++j) {
     const SmoothAccelTerms& t = terms[k + j];
     const double w = kernel[j + half];
     f.K_rate += w * t.K_rate, f.dK_rate += w * t.dK_rate;
     f.g_up += w * t.g_up, f.d_g_up += w * t.d_g_up, f.g_up_tilt += w * t.g_up_tilt;
-    f.cs += w * t.cs, f.d_cs += w * t.d_cs;
+    f.cs += w * t.cs, f.d_cs += w * t.d_cs, f.csa += w * t.csa, f.d_csa += w * t.d_csa;
+    f.ao += w * t.ao, f.d_ao += w * t.d_ao;
   }
-  Eigen::Vector3d d_lin;
-  const Eigen::Vector3d lin = axis_accel_part(st, f.cs, f.d_cs, &d_lin);
+  // k∗(c·α_out) ≈ k∗(c·α̂_out) + (k∗c)·(α̂_out − k∗α̂_out): exact when c or α_out is
+  // constant over the window, and it keeps their covariance there.
+  const double ao = st.s.outer_accel_rad_s2, d_ao = st.d_outer_accel;
+  const Eigen::Vector2d cs_a = f.csa + f.cs * (ao - f.ao);
+  const Eigen::Vector2d d_cs_a = f.d_csa + f.d_cs * (ao - f.ao) + f.cs * (d_ao - f.d_ao);
+  const Eigen::Vector3d lin(cs_a[0], st.s.inner_accel_rad_s2, cs_a[1]);
+  const Eigen::Vector3d d_lin(d_cs_a[0], st.d_inner_accel, d_cs_a[1]);
   ref.K = f.K_rate + skew(lin);
   ref.dK = f.dK_rate + skew(d_lin);
   ref.g_up = f.g_up;
