@@ -303,14 +303,7 @@ Result<FitResult> fit_calibration(std::span<const RunLog> logs, const FitOptions
   std::vector<std::string> names;
   for (const auto& s : *specs) names.push_back(s.name);
 
-  detail::SelectionOptions sel;
-  sel.drop_repeated_imu_samples = o.drop_repeated_imu_samples;
-  sel.exclude_saturated = o.exclude_saturated;
-  sel.trim_start_s = o.trim_start_s;
-  sel.trim_end_s = o.trim_end_s;
-  sel.settle_s = o.settle_s;
-  sel.edge_s = o.fit_time_offset ? o.time_offset_bound_s : std::abs(o.time_offset_s);
-  sel.matched_filter = o.matched_filter;
+  const auto sel = detail::selection_options(o, detail::time_offset_edge_s(o), o.matched_filter);
   std::vector<detail::LogSamples> samples;
   std::vector<std::size_t> counts(names.size(), 0);
   for (std::size_t L = 0; L < logs.size(); ++L) {

@@ -10,6 +10,7 @@
 // corrections) go into the tail beside tilt and τ: a column per residual row.
 
 #include <Eigen/Core>
+#include <cmath>
 #include <memory>
 #include <string>
 #include <vector>
@@ -114,6 +115,11 @@ class Engine {
   Layout layout_;
   std::shared_ptr<const EncoderSelfCal> selfcal_;
 };
+
+// How far τ may reach from a sample: the samples kept leave this much of the run.
+inline double time_offset_edge_s(const FitOptions& o) {
+  return o.fit_time_offset ? o.time_offset_bound_s : std::abs(o.time_offset_s);
+}
 
 Result<std::vector<SensorSpec>> sensor_specs(const RunLog& first, const FitOptions& o,
                                              std::vector<std::string>& warnings);

@@ -27,13 +27,8 @@ Result<void> fit_magnetometer_on_motion(std::span<const RunLog> logs, const Engi
                                         FitResult& result) {
   FitSummary& sum = result.summary;
   const bool listed = !o.sensors.empty();
-  SelectionOptions sel;
-  sel.drop_repeated_imu_samples = o.drop_repeated_imu_samples;
-  sel.exclude_saturated = o.exclude_saturated;
-  sel.trim_start_s = o.trim_start_s;
-  sel.trim_end_s = o.trim_end_s;
-  sel.settle_s = o.settle_s;
-  sel.edge_s = o.fit_time_offset ? o.time_offset_bound_s : std::abs(o.time_offset_s);
+  // The matched filter is for gyros and accelerometers; comp is never filtered.
+  const auto sel = selection_options(o, time_offset_edge_s(o), false);
   // One motion over every log: the magnetometer fit only sums over samples.
   Motion motion;
   std::vector<Eigen::Vector3d> raw;

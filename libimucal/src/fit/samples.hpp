@@ -26,6 +26,21 @@ struct SelectionOptions {
   bool matched_filter = false;
 };
 
+// The selection fields that FitOptions and ValidationOptions share (same names in
+// both). The edge and the matched filter depend on the caller, so they are given.
+template <class Options>
+SelectionOptions selection_options(const Options& o, double edge_s, bool matched_filter) {
+  SelectionOptions sel;
+  sel.drop_repeated_imu_samples = o.drop_repeated_imu_samples;
+  sel.exclude_saturated = o.exclude_saturated;
+  sel.trim_start_s = o.trim_start_s;
+  sel.trim_end_s = o.trim_end_s;
+  sel.settle_s = o.settle_s;
+  sel.edge_s = edge_s;
+  sel.matched_filter = matched_filter;
+  return sel;
+}
+
 struct SelectionCounts {
   std::size_t repeated_rows = 0, index_jumps = 0, saturated = 0, settling = 0;
   std::size_t filter_gaps = 0;  // samples whose filter window met a gap or an excluded sample

@@ -131,13 +131,8 @@ Result<detail::LogSamples> samples_for(const RunLog& log, const ValidationOption
   std::vector<std::string> names;
   double edge = 0;
   for (const auto& s : chosen) names.push_back(s.name), edge = std::max(edge, std::abs(s.cal->time_offset_s));
-  detail::SelectionOptions sel;
-  sel.drop_repeated_imu_samples = o.drop_repeated_imu_samples;
-  sel.exclude_saturated = o.exclude_saturated;
-  sel.trim_start_s = o.trim_start_s;
-  sel.trim_end_s = o.trim_end_s;
-  sel.settle_s = o.settle_s;
-  sel.edge_s = edge;
+  // Validation compares the unfiltered samples with the reference.
+  const auto sel = detail::selection_options(o, edge, false);
   detail::SelectionCounts counts;
   return detail::select_samples(log, names, o.reference, sel, counts);
 }
