@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include <imucal/calibration.hpp>
+#include <imucal/json_error.hpp>
 #include <imucal/sensor_terms.hpp>
 
 #include "io/file_io.hpp"
@@ -218,25 +219,9 @@ Result<Calibration> CalReader::read(std::string_view text) {
   try {
     root = Json::parse(text.begin(), text.end());
   } catch (const Json::parse_error& e) {
-    // e.byte: 1-based offset of the byte where parsing failed.
-    std::size_t line = 1, column = 1;
-    const std::size_t stop = std::min<std::size_t>(e.byte ? e.byte - 1 : 0, text.size());
-    for (std::size_t i = 0; i < stop; ++i) {
-      if (text[i] == '\n') {
-        ++line;
-        column = 1;
-      } else {
-        ++column;
-      }
-    }
-    std::string what = e.what();
-    if (auto p = what.find(": ", what.find("column")); p != std::string::npos)
-      what = what.substr(p + 2);
-    return fail(Errc::parse_error, "invalid JSON: " + what, file_, line, column);
+    return invalid_json(e.what(), e.byte, text, file_);
   } catch (const Json::exception& e) {  // e.g. out_of_range 406: number overflow
-    std::string what = e.what();
-    if (auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
-    return fail(Errc::parse_error, "invalid JSON: " + what, file_);
+    return invalid_json(e.what(), file_);
   }
   if (!root.is_object()) return bad("", "expected a JSON object at the top level" + got(root));
   if (auto r = check_format(root); !r) return std::unexpected(r.error());

@@ -14,8 +14,8 @@ set(_fuzz_common ${_im}/error.cpp)
 set(_fuzz_run_log ${_im}/run_log.cpp ${_im}/io/run_log_reader.cpp ${_im}/io/run_log_text.cpp
     ${_im}/io/run_log_writer.cpp ${_im}/io/file_io.cpp ${_im}/sensors.cpp)
 set(_fuzz_sources_run_log ${_fuzz_run_log})
-set(_fuzz_sources_calibration_json ${_im}/calibration_io.cpp ${_im}/sensor_terms.cpp ${_im}/sensors.cpp ${_im}/sensor_model.cpp
-    ${_im}/io/file_io.cpp)
+set(_fuzz_sources_calibration_json ${_im}/calibration_io.cpp ${_im}/json_error.cpp ${_im}/sensor_terms.cpp
+    ${_im}/sensors.cpp ${_im}/sensor_model.cpp ${_im}/io/file_io.cpp)
 set(_fuzz_sources_frame_decoder ${_gb}/codec/frame_codec.cpp ${_gb}/codec/protocol.cpp)
 set(_fuzz_sources_profile ${_gb}/profile/profile.cpp ${_gb}/control/servo_command.cpp
     ${_gb}/codec/protocol.cpp ${_im}/io/file_io.cpp)

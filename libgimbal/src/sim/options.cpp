@@ -14,6 +14,7 @@
 
 #include <gimbal/frame_codec.hpp>
 #include <gimbal/virtual_gimbal.hpp>
+#include <imucal/json_error.hpp>
 #include <imucal/kinematics.hpp>
 #include <imucal/sensor_terms.hpp>
 #include <imucal/sensors.hpp>
@@ -339,24 +340,9 @@ imucal::Result<VirtualGimbalOptions> VirtualGimbalOptions::from_json(std::string
   try {
     j = json::parse(text);
   } catch (const json::parse_error& e) {
-    // As the calibration reader says it: file:line:column: invalid JSON: reason.
-    std::size_t line = 1, column = 1;
-    const std::size_t stop = std::min<std::size_t>(e.byte ? e.byte - 1 : 0, text.size());
-    for (std::size_t i = 0; i < stop; ++i) {
-      if (text[i] == '\n') {
-        ++line;
-        column = 1;
-      } else {
-        ++column;
-      }
-    }
-    std::string what = e.what();
-    if (auto p = what.find(": ", what.find("column")); p != std::string::npos) what = what.substr(p + 2);
-    return imucal::fail(imucal::Errc::parse_error, "invalid JSON: " + what, file, line, column);
+    return imucal::invalid_json(e.what(), e.byte, text, file);
   } catch (const json::exception& e) {  // out_of_range 406: a number too large for a double
-    std::string what = e.what();
-    if (auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
-    return imucal::fail(imucal::Errc::parse_error, "invalid JSON: " + what, file);
+    return imucal::invalid_json(e.what(), file);
   }
   try {
     Reader r(j, "");
