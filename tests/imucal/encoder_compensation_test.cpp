@@ -8,32 +8,15 @@
 #include <imucal/fit.hpp>
 #include <imucal/synthetic.hpp>
 
+#include "encoder_error_runs.hpp"
+
 using namespace imucal;
 
 namespace {
 
-// 2° peak over harmonics 1–3 (1.4° + 0.45° + 0.15°), different phases per axis.
-EncoderModel two_degree_encoder(double phase) {
-  EncoderModel e;
-  e.harmonics = {{1, 1.40 * kDegToRad, phase}, {2, 0.45 * kDegToRad, 2 * phase + 0.5}, {3, 0.15 * kDegToRad, 1.1}};
-  e.noise_rms_rad = 0.06 * kDegToRad;
-  return e;
-}
-
 SyntheticOptions calibration_run(std::uint64_t seed, bool with_error) {
-  SyntheticOptions o;
-  o.seed = seed;
-  o.sensors = default_imu_truth(seed);
-  o.sensors.erase("comp");
-  o.schedule = multi_rate_schedule(90.0);
-  o.ripple_rel = 0.01;  // realistic servo speed ripple
-  if (with_error) {
-    o.encoder_x = two_degree_encoder(0.3);
-    o.encoder_y = two_degree_encoder(1.9);
-  } else {
-    o.encoder_x = realistic_encoder(0.0);
-    o.encoder_y = realistic_encoder(0.0);
-  }
+  SyntheticOptions o = test::encoder_run_options(seed, 90.0);
+  if (with_error) test::add_two_degree_encoder_error(o);
   return o;
 }
 

@@ -10,29 +10,11 @@
 #include <imucal/fit.hpp>
 #include <imucal/synthetic.hpp>
 
+#include "encoder_error_runs.hpp"
+
 using namespace imucal;
 
 namespace {
-
-// 2° peak over harmonics 1–3 (1.4° + 0.45° + 0.15°), other phases per axis.
-EncoderModel two_degree_encoder(double phase) {
-  EncoderModel e;
-  e.harmonics = {{1, 1.40 * kDegToRad, phase}, {2, 0.45 * kDegToRad, 2 * phase + 0.5}, {3, 0.15 * kDegToRad, 1.1}};
-  e.noise_rms_rad = 0.06 * kDegToRad;
-  return e;
-}
-
-SyntheticOptions run_options(std::uint64_t seed, double duration_s) {
-  SyntheticOptions o;
-  o.seed = seed;
-  o.sensors = default_imu_truth(seed);
-  o.sensors.erase("comp");
-  o.schedule = multi_rate_schedule(duration_s);
-  o.ripple_rel = 0.01;
-  o.encoder_x = realistic_encoder(0.0);
-  o.encoder_y = realistic_encoder(0.0);
-  return o;
-}
 
 struct Worst {
   double gyro_scale_ppm = 0, gyro_mis_mrad = 0, accel_scale_ppm = 0, accel_mis_mrad = 0;
@@ -81,10 +63,9 @@ constexpr std::uint64_t kSeed = 5;
 }  // namespace
 
 TEST(EncoderSelfCal, TwoDegreeRunIsAsAccurateAsAPerfectEncoder) {
-  const SyntheticRun clean = generate_synthetic_run(run_options(kSeed, kDurationS));
-  SyntheticOptions bad_options = run_options(kSeed, kDurationS);
-  bad_options.encoder_x = two_degree_encoder(0.3);
-  bad_options.encoder_y = two_degree_encoder(1.9);
+  const SyntheticRun clean = generate_synthetic_run(test::encoder_run_options(kSeed, kDurationS));
+  SyntheticOptions bad_options = test::encoder_run_options(kSeed, kDurationS);
+  test::add_two_degree_encoder_error(bad_options);
   const SyntheticRun bad = generate_synthetic_run(bad_options);
 
   const auto clean_fit = fit_calibration(clean.log);
@@ -142,15 +123,14 @@ TEST(EncoderSelfCal, OffByDefaultAndRefusesServoRatesOrTooManyHarmonics) {
 }
 
 TEST(EncoderSelfCal, AxisThatDoesNotTurnAFullRevolutionIsLeftOutWithAWarning) {
-  SyntheticOptions so = run_options(2, 30.0);
+  SyntheticOptions so = test::encoder_run_options(2, 30.0);
   // Outer axis swings ±45° only; the inner turns.
   so.schedule = {};
   for (int i = 0; i < 10; ++i) {
     so.schedule.push_back({1.0, 90.0, 60.0});
     so.schedule.push_back({1.0, -90.0, 120.0});
   }
-  so.encoder_x = two_degree_encoder(0.3);
-  so.encoder_y = two_degree_encoder(1.9);
+  test::add_two_degree_encoder_error(so);
   const SyntheticRun run = generate_synthetic_run(so);
   FitOptions o;
   o.encoder_harmonics = 2;
