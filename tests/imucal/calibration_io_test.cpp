@@ -5,37 +5,19 @@
 
 #include <bit>
 #include <filesystem>
-#include <unistd.h>
-#include <fstream>
 #include <random>
-#include <sstream>
+
+#include "temp_files.hpp"
 
 namespace imucal {
 namespace {
 
 using ::testing::HasSubstr;
 
-// A directory of this process's own (parallel ctest runs, two build trees), removed at exit.
-struct TempDir {
-  std::filesystem::path path = std::filesystem::temp_directory_path() /
-                               ("imucal_cal_io_test_" + std::to_string(::getpid()));
-  TempDir() { std::filesystem::create_directories(path); }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path, ec);
-  }
-};
-
-std::filesystem::path temp_path(const std::string& name) {
-  static const TempDir dir;
-  return dir.path / name;
-}
+using test::temp_path;
 
 std::string sample_text() {
-  std::ifstream in(std::filesystem::path(GIMBALCAL_TEST_DATA_DIR) / "sample_calibration.json");
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
+  return test::read_file(std::filesystem::path(GIMBALCAL_TEST_DATA_DIR) / "sample_calibration.json");
 }
 
 bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }

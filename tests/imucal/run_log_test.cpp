@@ -7,11 +7,10 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <unistd.h>
-#include <fstream>
 #include <limits>
 #include <random>
-#include <sstream>
+
+#include "temp_files.hpp"
 
 namespace imucal {
 namespace {
@@ -21,28 +20,8 @@ using ::testing::HasSubstr;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// A directory of this process's own (parallel ctest runs, two build trees), removed at exit.
-struct TempDir {
-  std::filesystem::path path = std::filesystem::temp_directory_path() /
-                               ("imucal_run_log_test_" + std::to_string(::getpid()));
-  TempDir() { std::filesystem::create_directories(path); }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path, ec);
-  }
-};
-
-std::filesystem::path temp_path(const std::string& name) {
-  static const TempDir dir;
-  return dir.path / name;
-}
-
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test::read_file;
+using test::temp_path;
 
 RunLog parse_ok(std::string_view text, ReadLogReport* report = nullptr,
                 ReadLogOptions options = {}) {
@@ -487,7 +466,7 @@ TEST(WriteRunLog, FileRoundTripMatchesFormat) {
   const RunLog log = tricky_log(50);
   const auto path = temp_path("round.csv");
   ASSERT_TRUE(write_run_log(path, log));
-  EXPECT_EQ(slurp(path), format_run_log(log));
+  EXPECT_EQ(read_file(path), format_run_log(log));
   auto back = read_run_log(path);
   ASSERT_TRUE(back) << back.error().what();
   EXPECT_TRUE(same_bits(back->at("custom"), log.at("custom")));
@@ -523,7 +502,7 @@ TEST(RunLogWriter, StreamsTheSameTextAsWriteRunLog) {
   }
   ASSERT_TRUE(w.close());
   EXPECT_FALSE(w.is_open());
-  EXPECT_EQ(slurp(path), format_run_log(log));
+  EXPECT_EQ(read_file(path), format_run_log(log));
 }
 
 TEST(RunLogWriter, FlushMakesRowsVisibleAndDestructorCloses) {
@@ -533,14 +512,14 @@ TEST(RunLogWriter, FlushMakesRowsVisibleAndDestructorCloses) {
     ASSERT_TRUE(w.open(path, {{"rate_hz", "250"}}, {"t", "a"}));
     const double row[] = {0.004, 1};
     ASSERT_TRUE(w.write_row(row));
-    EXPECT_EQ(slurp(path), "# format: gimbal-log/1\n# rate_hz: 250\nt,a\n");  // still buffered
+    EXPECT_EQ(read_file(path), "# format: gimbal-log/1\n# rate_hz: 250\nt,a\n");  // still buffered
     ASSERT_TRUE(w.flush());
-    EXPECT_EQ(slurp(path), "# format: gimbal-log/1\n# rate_hz: 250\nt,a\n0.004,1\n");
+    EXPECT_EQ(read_file(path), "# format: gimbal-log/1\n# rate_hz: 250\nt,a\n0.004,1\n");
     ASSERT_TRUE(w.write_row(row));
     RunLogWriter moved = std::move(w);
     EXPECT_TRUE(moved.is_open());
   }
-  EXPECT_EQ(slurp(path), "# format: gimbal-log/1\n# rate_hz: 250\nt,a\n0.004,1\n0.004,1\n");
+  EXPECT_EQ(read_file(path), "# format: gimbal-log/1\n# rate_hz: 250\nt,a\n0.004,1\n0.004,1\n");
 }
 
 TEST(RunLogWriter, MisuseIsAContractViolation) {
@@ -562,7 +541,7 @@ TEST(RunLogWriter, MisuseIsAContractViolation) {
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().code, Errc::invalid_data);
   ASSERT_TRUE(w.close());
-  EXPECT_EQ(slurp(temp_path("misuse.csv")), "# format: gimbal-log/1\nt,a\n");
+  EXPECT_EQ(read_file(temp_path("misuse.csv")), "# format: gimbal-log/1\nt,a\n");
 }
 
 TEST(RunLogWriter, UnwritablePathIsAnIoError) {
@@ -588,7 +567,7 @@ TEST(WriteMatlab, RowTextScannedOnceAndSlicedIntoNamedArrays) {
   log.metadata = {{"format", "gimbal-log/1"}, {"rate_hz", "250"}};
   const auto path = temp_path("small.m");
   ASSERT_TRUE(write_matlab(path, log));
-  const std::string m = slurp(path);
+  const std::string m = read_file(path);
   EXPECT_THAT(m, HasSubstr("% rate_hz: 250\n"));
   EXPECT_THAT(m, HasSubstr("gimbal_log_rows_ = 2;\n"));
   // Matrix columns: t, x_angle_meas, acc1_x..z, gyr1_x, x_current.
@@ -617,7 +596,7 @@ TEST(WriteMatlab, EmptyLogGivesZeroRowArrays) {
   log.set("t", {});
   const auto path = temp_path("empty.m");
   ASSERT_TRUE(write_matlab(path, log));
-  EXPECT_THAT(slurp(path), HasSubstr("gimbal_log_data_ = zeros(gimbal_log_rows_,1);\n"));
+  EXPECT_THAT(read_file(path), HasSubstr("gimbal_log_data_ = zeros(gimbal_log_rows_,1);\n"));
 }
 
 }  // namespace
