@@ -142,14 +142,30 @@ struct Figure {
   std::string name, title, caption;
 };
 
+// Panels in a grid (gnuplot's LAYOUT "rows,columns") under one title.
+std::string multiplot(std::string_view layout, const std::string& title, const std::string& panels) {
+  return fmt::format("set multiplot layout {} title {}\n", layout, gp_quote(title)) + panels + "unset multiplot\n";
+}
+
+// Per-axis panels stacked x, y, z: only the bottom one labels the time axis.
+std::string time_xlabel(int axis) { return axis == 2 ? "set xlabel \"t [s]\"\n" : "unset xlabel\n"; }
+
+// A figure's gnuplot script: the common head, then the figure's own commands.
+struct Script {
+  std::string heading;  // the head's first comment line
+  int width_px = 0, height_px = 0;
+  std::string body;
+};
+
 struct Builder {
   fs::path dir;
   std::vector<Figure> figures;
 
-  imucal::Result<void> add(const std::string& name, const std::string& title, const std::string& caption,
-                           const std::string& script) {
-    if (auto r = write_text(dir / (name + ".gp"), script + "unset output\n"); !r) return r;
-    figures.push_back({name, title, caption});
+  // Writes NAME.gp and lists the figure for index.html.
+  imucal::Result<void> add(const Figure& f, const Script& s) {
+    const std::string script = script_head(f.name, s.heading, s.width_px, s.height_px) + s.body + "unset output\n";
+    if (auto r = write_text(dir / (f.name + ".gp"), script); !r) return r;
+    figures.push_back(f);
     return {};
   }
 };
@@ -258,90 +274,72 @@ imucal::Result<void> sensor_figures(Builder& b, const ReportInput& in, const std
   if (auto w = write_text(b.dir / (s + "_rate.dat"), scatter); !w) return w;
   if (auto w = write_text(b.dir / (s + "_rate_bins.dat"), bins); !w) return w;
 
+  std::vector<std::pair<Figure, Script>> figures;
   // Figure 1 (seed 4.2/4.4): reference (left) and raw counts (right).
-  {
-    std::string g = script_head(s + "_reference_raw", s + ": reference and raw signals", 1100, 420);
-    g += fmt::format("set multiplot layout 1,2 title {}\nset xlabel \"t [s]\"\n",
-                     gp_quote(s + ": reference " + what + " (left) and raw readings (right), " + in.signals_label));
-    g += fmt::format("set ylabel {}\nplot ", gp_quote("reference [" + unit + "]"));
-    for (int a = 0; a < 3; ++a)
-      g += fmt::format("{}\"{}_signals.dat\" using 1:{} with lines lw 1 lc rgb \"{}\" title \"{}\"", a ? ", " : "", s,
-                       2 + a, kAxisColour[a], kAxisName[a]);
-    g += "\nset ylabel \"raw [counts]\"\nplot ";
-    for (int a = 0; a < 3; ++a)
-      g += fmt::format("{}\"{}_raw.dat\" using 1:{} with lines lw 1 lc rgb \"{}\" title \"{}\"", a ? ", " : "", s, 2 + a,
-                       kAxisColour[a], kAxisName[a]);
-    g += "\nunset multiplot\n";
-    if (auto r = b.add(s + "_reference_raw", s + ": reference and raw",
-                       "Reference from the encoders (left) against the raw counts (right): same shape, "
-                       "the scale is what the calibration finds (seed figs. 4.2, 4.4).",
-                       g);
-        !r)
-      return r;
-  }
+  std::string panels = fmt::format("set xlabel \"t [s]\"\nset ylabel {}\nplot ", gp_quote("reference [" + unit + "]"));
+  for (int a = 0; a < 3; ++a)
+    panels += fmt::format("{}\"{}_signals.dat\" using 1:{} with lines lw 1 lc rgb \"{}\" title \"{}\"", a ? ", " : "",
+                          s, 2 + a, kAxisColour[a], kAxisName[a]);
+  panels += "\nset ylabel \"raw [counts]\"\nplot ";
+  for (int a = 0; a < 3; ++a)
+    panels += fmt::format("{}\"{}_raw.dat\" using 1:{} with lines lw 1 lc rgb \"{}\" title \"{}\"", a ? ", " : "", s,
+                          2 + a, kAxisColour[a], kAxisName[a]);
+  figures.push_back(
+      {{s + "_reference_raw", s + ": reference and raw",
+        "Reference from the encoders (left) against the raw counts (right): same shape, "
+        "the scale is what the calibration finds (seed figs. 4.2, 4.4)."},
+       {s + ": reference and raw signals", 1100, 420,
+        multiplot("1,2", s + ": reference " + what + " (left) and raw readings (right), " + in.signals_label,
+                  panels + "\n")}});
   // Figure 2 (seed 4.3/4.5): reference (blue) with calibrated (red) per axis, and a zoom.
-  {
-    std::string g = script_head(s + "_calibrated", s + ": reference and calibrated signals", 1100, 760);
-    g += fmt::format("set multiplot layout 3,2 title {}\n",
-                     gp_quote(fmt::format("{}: reference (blue) and calibrated (red); right: {:.1f}-{:.1f} s at full rate",
-                                          s, zoom_from, zoom_to)));
-    for (int a = 0; a < 3; ++a) {
-      g += fmt::format("set ylabel {}\n", gp_quote(std::string(kAxisName[a]) + " [" + unit + "]"));
-      g += a == 2 ? "set xlabel \"t [s]\"\n" : "unset xlabel\n";
-      g += fmt::format(
-          "plot \"{0}_signals.dat\" using 1:{1} with lines lw 1.2 lc rgb \"#1f4fbf\" title \"reference\", "
-          "\"\" using 1:{2} with lines lw 0.8 lc rgb \"#d62728\" title \"calibrated\"\n",
-          s, 2 + a, 5 + a);
-      g += fmt::format(
-          "plot \"{0}_zoom.dat\" using 1:{1} with lines lw 1.5 lc rgb \"#1f4fbf\" title \"reference\", "
-          "\"\" using 1:{2} with lines lw 1 lc rgb \"#d62728\" title \"calibrated\"\n",
-          s, 2 + a, 5 + a);
-    }
-    g += "unset multiplot\n";
-    if (auto r = b.add(s + "_calibrated", s + ": reference and calibrated",
-                       "Calibrated signal (red) on the reference (blue), per axis; the right column zooms into "
-                       "the window where the reference changes most (seed figs. 4.3, 4.5).",
-                       g);
-        !r)
-      return r;
+  panels.clear();
+  for (int a = 0; a < 3; ++a) {
+    panels += fmt::format("set ylabel {}\n", gp_quote(std::string(kAxisName[a]) + " [" + unit + "]")) + time_xlabel(a);
+    panels += fmt::format(
+        "plot \"{0}_signals.dat\" using 1:{1} with lines lw 1.2 lc rgb \"#1f4fbf\" title \"reference\", "
+        "\"\" using 1:{2} with lines lw 0.8 lc rgb \"#d62728\" title \"calibrated\"\n",
+        s, 2 + a, 5 + a);
+    panels += fmt::format(
+        "plot \"{0}_zoom.dat\" using 1:{1} with lines lw 1.5 lc rgb \"#1f4fbf\" title \"reference\", "
+        "\"\" using 1:{2} with lines lw 1 lc rgb \"#d62728\" title \"calibrated\"\n",
+        s, 2 + a, 5 + a);
   }
+  figures.push_back(
+      {{s + "_calibrated", s + ": reference and calibrated",
+        "Calibrated signal (red) on the reference (blue), per axis; the right column zooms into "
+        "the window where the reference changes most (seed figs. 4.3, 4.5)."},
+       {s + ": reference and calibrated signals", 1100, 760,
+        multiplot("3,2",
+                  fmt::format("{}: reference (blue) and calibrated (red); right: {:.1f}-{:.1f} s at full rate", s,
+                              zoom_from, zoom_to),
+                  panels)}});
   // Figure 3: residual against time.
-  {
-    std::string g = script_head(s + "_residual_time", s + ": residual against time", 1100, 620);
-    g += fmt::format("set multiplot layout 3,1 title {}\n",
-                     gp_quote(s + ": calibrated minus reference [" + unit + "], min/max envelope"));
-    for (int a = 0; a < 3; ++a) {
-      g += a == 2 ? "set xlabel \"t [s]\"\n" : "unset xlabel\n";
-      g += fmt::format("set ylabel {}\nplot \"{}_signals.dat\" using 1:{} with lines lw 1 lc rgb \"{}\" title \"{}\"\n",
-                       gp_quote(std::string("e_") + kAxisName[a]), s, 8 + a, kAxisColour[a], kAxisName[a]);
-    }
-    g += "unset multiplot\n";
-    if (auto r = b.add(s + "_residual_time", s + ": residual against time",
-                       "Residual per axis over the run (seed fig. 4.8); a periodic part points at the encoder "
-                       "or the servo control.",
-                       g);
-        !r)
-      return r;
-  }
+  panels.clear();
+  for (int a = 0; a < 3; ++a)
+    panels += time_xlabel(a) + fmt::format("set ylabel {}\n", gp_quote(std::string("e_") + kAxisName[a])) +
+              fmt::format("plot \"{}_signals.dat\" using 1:{} with lines lw 1 lc rgb \"{}\" title \"{}\"\n", s, 8 + a,
+                          kAxisColour[a], kAxisName[a]);
+  figures.push_back({{s + "_residual_time", s + ": residual against time",
+                      "Residual per axis over the run (seed fig. 4.8); a periodic part points at the encoder "
+                      "or the servo control."},
+                     {s + ": residual against time", 1100, 620,
+                      multiplot("3,1", s + ": calibrated minus reference [" + unit + "], min/max envelope", panels)}});
   // Figure 4: residual against rate.
-  {
-    std::string g = script_head(s + "_residual_rate", s + ": residual against rate", 1100, 460);
-    g += fmt::format("set title {}\nset xlabel \"|ω| [°/s]\"\nset ylabel {}\n",
-                     gp_quote(s + ": residual against the gimbal's angular rate"),
-                     gp_quote("calibrated − reference [" + unit + "]"));
-    g += "plot ";
-    for (int a = 0; a < 3; ++a)
-      g += fmt::format(
-          "\"{0}_rate.dat\" using 1:{1} with points pt 7 ps 0.2 lc rgb \"{2}\" notitle, "
-          "\"{0}_rate_bins.dat\" using 1:{1} with linespoints lw 2 pt 5 ps 0.6 lc rgb \"{2}\" title \"mean |e_{3}|\"{4}",
-          s, 2 + a, kAxisColour[a], kAxisName[a], a < 2 ? ", " : "\n");
-    if (auto r = b.add(s + "_residual_rate", s + ": residual against rate",
-                       "Residual samples (dots) and their mean absolute value per rate bin (lines): errors "
-                       "growing with speed, as the seed found, show here.",
-                       g);
-        !r)
-      return r;
-  }
+  std::string plot = fmt::format("set title {}\nset xlabel \"|ω| [°/s]\"\nset ylabel {}\nplot ",
+                                 gp_quote(s + ": residual against the gimbal's angular rate"),
+                                 gp_quote("calibrated − reference [" + unit + "]"));
+  for (int a = 0; a < 3; ++a)
+    plot += fmt::format(
+        "\"{0}_rate.dat\" using 1:{1} with points pt 7 ps 0.2 lc rgb \"{2}\" notitle, "
+        "\"{0}_rate_bins.dat\" using 1:{1} with linespoints lw 2 pt 5 ps 0.6 lc rgb \"{2}\" title \"mean |e_{3}|\"{4}",
+        s, 2 + a, kAxisColour[a], kAxisName[a], a < 2 ? ", " : "\n");
+  figures.push_back({{s + "_residual_rate", s + ": residual against rate",
+                      "Residual samples (dots) and their mean absolute value per rate bin (lines): errors "
+                      "growing with speed, as the seed found, show here."},
+                     {s + ": residual against rate", 1100, 460, plot}});
+
+  for (const auto& [figure, script] : figures)
+    if (auto r = b.add(figure, script); !r) return r;
   return {};
 }
 
@@ -367,16 +365,17 @@ imucal::Result<void> error_figures(Builder& b, const ReportInput& in) {
     }
     const std::string name = "errors_" + s;
     if (auto w = write_text(b.dir / (name + ".dat"), dat); !w) return w;
-    std::string g = script_head(name, s + ": mean absolute error per axis and run", 800, 420);
-    g += fmt::format(
+    const std::string body = fmt::format(
         "set title {}\nset style data histograms\nset style histogram clustered gap 1\n"
         "set style fill solid 0.85 border -1\nset boxwidth 0.9\nset yrange [0:*]\nset ylabel {}\n"
         "set key top left box opaque noenhanced autotitle columnheader\n"
         "plot for [i=2:{}] \"{}.dat\" using i:xtic(1)\n",
         gp_quote(s + ": mean absolute error against the reference"), gp_quote("mean |e| [" + unit_label(unit) + "]"),
         runs.size() + 1, name);
-    if (auto r = b.add(name, s + ": mean absolute error per run",
-                       "Mean absolute error of the calibrated signal per axis, one bar per run (seed figs. 4.6, 4.7).", g);
+    if (auto r =
+            b.add({name, s + ": mean absolute error per run",
+                   "Mean absolute error of the calibrated signal per axis, one bar per run (seed figs. 4.6, 4.7)."},
+                  {s + ": mean absolute error per axis and run", 800, 420, body});
         !r)
       return r;
   }
@@ -394,17 +393,17 @@ imucal::Result<void> encoder_figures(Builder& b, const ReportInput& in) {
     for (std::size_t c = 0; c < e.size(); ++c)
       dat += fmt::format("{:.6g} {:.6g} {:.6g}\n", c * dpc, e[c] * dpc, (e[c] - q[c]) * dpc);
     if (auto w = write_text(b.dir / (name + ".dat"), dat); !w) return w;
-    std::string g = script_head(name, "servo " + axis + ": encoder error before and after the table", 1000, 420);
-    g += fmt::format(
+    const std::string body = fmt::format(
         "set title {}\nset xlabel \"encoder reading [°]\"\nset ylabel \"error [°]\"\nset xrange [0:360]\n"
         "set xtics 45\nplot \"{}.dat\" using 1:2 with lines lw 1.5 lc rgb \"#d62728\" title \"before: reading − true "
-        "(the table)\", \"\" using 1:3 with lines lw 1.5 lc rgb \"#1f4fbf\" title \"after: corrected by the int16 table\"\n",
+        "(the table)\", \"\" using 1:3 with lines lw 1.5 lc rgb \"#1f4fbf\" title \"after: corrected by the int16 "
+        "table\"\n",
         gp_quote(fmt::format("servo {}: encoder error, peak-to-peak {:.3f}° before", axis, lut->peak_to_peak_deg())),
         name);
-    if (auto r = b.add(name, "servo " + axis + ": encoder table",
-                       "The encoder's periodic error as the table models it (before) and what the servo's "
-                       "integer table leaves of it (after): the quantisation to whole counts.",
-                       g);
+    if (auto r = b.add({name, "servo " + axis + ": encoder table",
+                        "The encoder's periodic error as the table models it (before) and what the servo's "
+                        "integer table leaves of it (after): the quantisation to whole counts."},
+                       {"servo " + axis + ": encoder error before and after the table", 1000, 420, body});
         !r)
       return r;
   }
