@@ -10,6 +10,7 @@
 #include <memory>
 #include <string>
 
+#include "calibration_io.hpp"
 #include "cli.hpp"
 #include "commands.hpp"
 
@@ -65,18 +66,7 @@ int run_mag(const Args& a) {
     return cli::kFitNotUsable;
   }
   cal.sensors[a.sensor] = r->calibration;
-  if (!a.output.empty() && a.output != "-") {
-    if (auto w = imucal::write_calibration(a.output, cal); !w) {
-      fmt::print(stderr, "imucal-fit mag: {}\n", w.error().what());
-      return cli::kRuntimeFailure;
-    }
-    if (!a.quiet) fmt::print(stderr, "imucal-fit mag: wrote {}\n", a.output);
-  }
-  if (a.format == "json" || a.output == "-")
-    std::fputs(imucal::format_calibration(cal).c_str(), stdout);
-  else
-    std::fputs(r->summary.full().c_str(), stdout);
-  return cli::kOk;
+  return output_calibration("mag", cal, a.output, a.format, a.quiet, r->summary.full());
 }
 
 }  // namespace

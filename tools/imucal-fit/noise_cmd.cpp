@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "calibration_io.hpp"
 #include "cli.hpp"
 #include "commands.hpp"
 
@@ -37,13 +38,6 @@ struct Series {
   double rate_hz = 0;
 };
 
-bool is_run_log(const std::string& path) {
-  std::ifstream f(path);
-  std::string line;
-  std::getline(f, line);
-  return line.rfind("# format: gimbal-log/", 0) == 0;
-}
-
 imucal::Result<std::map<std::string, Series>> load(const Args& a) {
   std::map<std::string, Series> out;
   if (is_run_log(a.input)) {
@@ -57,13 +51,8 @@ imucal::Result<std::map<std::string, Series>> load(const Args& a) {
     }
     return out;
   }
-  imucal::TableColumns c;
-  c.time_scale_s = a.time_scale_s;
-  if (!a.columns.empty()) {
-    c.time = a.columns[0];
-    for (int i = 0; i < 3; ++i) c.accel[i] = a.columns[1 + i];
-    for (int i = 0; i < 3; ++i) c.gyro[i] = a.columns.size() == 7 ? a.columns[4 + i] : -1;
-  } else {
+  imucal::TableColumns c = table_columns(a.columns, a.time_scale_s);
+  if (a.columns.empty()) {
     std::ifstream f(a.input);  // a 4-column table is one sensor
     std::string line;
     while (std::getline(f, line) && (line.empty() || line[0] == '#')) {
@@ -133,19 +122,7 @@ int run_noise(const Args& a) {
     text += n.full() + "\n";
   }
   cal.extra["noise"] = block.dump();
-  const std::string json = imucal::format_calibration(cal);
-  if (!a.output.empty() && a.output != "-") {
-    if (auto w = imucal::write_calibration(a.output, cal); !w) {
-      fmt::print(stderr, "imucal-fit noise: {}\n", w.error().what());
-      return cli::kRuntimeFailure;
-    }
-    if (!a.quiet) fmt::print(stderr, "imucal-fit noise: wrote {}\n", a.output);
-  }
-  if (a.format == "json" || a.output == "-")
-    std::fputs(json.c_str(), stdout);
-  else
-    std::fputs(text.c_str(), stdout);
-  return cli::kOk;
+  return output_calibration("noise", cal, a.output, a.format, a.quiet, text);
 }
 
 }  // namespace

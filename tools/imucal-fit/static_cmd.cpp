@@ -4,7 +4,6 @@
 #include <fmt/format.h>
 
 #include <cstdio>
-#include <fstream>
 #include <imucal/calibration.hpp>
 #include <imucal/imu_series.hpp>
 #include <imucal/run_log.hpp>
@@ -13,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "calibration_io.hpp"
 #include "cli.hpp"
 #include "commands.hpp"
 
@@ -33,13 +33,6 @@ struct Args {
   bool no_gyro = false, quiet = false, verbose = false;
 };
 
-bool is_run_log(const std::string& path) {
-  std::ifstream f(path);
-  std::string line;
-  std::getline(f, line);
-  return line.rfind("# format: gimbal-log/", 0) == 0;
-}
-
 imucal::Result<imucal::ImuSeries> load(const Args& a) {
   if (a.inputs.size() == 2) return imucal::read_imu_tables(a.inputs[0], a.inputs[1]);
   if (is_run_log(a.inputs[0])) {
@@ -47,13 +40,7 @@ imucal::Result<imucal::ImuSeries> load(const Args& a) {
     if (!log) return std::unexpected(log.error());
     return imucal::imu_series_from_log(*log, a.accel_sensor, a.no_gyro ? "" : a.gyro_sensor);
   }
-  imucal::TableColumns c;
-  c.time_scale_s = a.time_scale_s;
-  if (!a.columns.empty()) {
-    c.time = a.columns[0];
-    for (int i = 0; i < 3; ++i) c.accel[i] = a.columns[1 + i];
-    for (int i = 0; i < 3; ++i) c.gyro[i] = a.columns.size() == 7 ? a.columns[4 + i] : -1;
-  }
+  imucal::TableColumns c = table_columns(a.columns, a.time_scale_s);
   if (a.no_gyro) c.gyro = {-1, -1, -1};
   return imucal::read_imu_table(a.inputs[0], c);
 }
@@ -104,19 +91,7 @@ int run_static(const Args& a) {
     fmt::print(stderr, "imucal-fit static: the calibration is not usable; nothing written\n");
     return cli::kFitNotUsable;
   }
-  const std::string json = imucal::format_calibration(result->calibration);
-  if (!a.output.empty() && a.output != "-") {
-    if (auto w = imucal::write_calibration(a.output, result->calibration); !w) {
-      fmt::print(stderr, "imucal-fit static: {}\n", w.error().what());
-      return cli::kRuntimeFailure;
-    }
-    if (!a.quiet) fmt::print(stderr, "imucal-fit static: wrote {}\n", a.output);
-  }
-  if (a.format == "json" || a.output == "-")
-    std::fputs(json.c_str(), stdout);
-  else
-    std::fputs(summary.full().c_str(), stdout);
-  return cli::kOk;
+  return output_calibration("static", result->calibration, a.output, a.format, a.quiet, summary.full());
 }
 
 }  // namespace

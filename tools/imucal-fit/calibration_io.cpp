@@ -1,0 +1,46 @@
+#include "calibration_io.hpp"
+
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <fstream>
+
+#include "cli.hpp"
+
+namespace imucal_fit {
+
+bool is_run_log(const std::string& path) {
+  std::ifstream f(path);
+  std::string line;
+  std::getline(f, line);
+  return line.rfind("# format: gimbal-log/", 0) == 0;
+}
+
+imucal::TableColumns table_columns(const std::vector<int>& columns, double time_scale_s) {
+  imucal::TableColumns c;
+  c.time_scale_s = time_scale_s;
+  if (!columns.empty()) {
+    c.time = columns[0];
+    for (int i = 0; i < 3; ++i) c.accel[i] = columns[1 + i];
+    for (int i = 0; i < 3; ++i) c.gyro[i] = columns.size() == 7 ? columns[4 + i] : -1;
+  }
+  return c;
+}
+
+int output_calibration(const std::string& command, const imucal::Calibration& cal, const std::string& output,
+                       const std::string& format, bool quiet, const std::string& text) {
+  if (!output.empty() && output != "-") {
+    if (auto w = imucal::write_calibration(output, cal); !w) {
+      fmt::print(stderr, "imucal-fit {}: {}\n", command, w.error().what());
+      return cli::kRuntimeFailure;
+    }
+    if (!quiet) fmt::print(stderr, "imucal-fit {}: wrote {}\n", command, output);
+  }
+  if (format == "json" || output == "-")
+    std::fputs(imucal::format_calibration(cal).c_str(), stdout);
+  else
+    std::fputs(text.c_str(), stdout);
+  return cli::kOk;
+}
+
+}  // namespace imucal_fit
