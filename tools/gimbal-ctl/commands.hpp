@@ -83,6 +83,11 @@ class Connection {
 // Prints what went wrong and returns nullopt on failure.
 std::optional<Connection> open_connection(const Globals& g, const Settings& s);
 
+// How the watching commands (status, monitor) begin: resolve the settings (a device
+// is needed), open it and start its receiver. Prints what went wrong and returns
+// nullopt, with the exit code in `exit_code`, on failure.
+std::optional<Connection> open_receiving(const Globals& g, int& exit_code);
+
 // Diagnostics on stderr, honouring -q / -v.
 void info(const Globals& g, const std::string& text);
 void debug(const Globals& g, const std::string& text);

@@ -306,6 +306,18 @@ std::optional<Connection> open_connection(const Globals& g, const Settings& s) {
   return c;
 }
 
+std::optional<Connection> open_receiving(const Globals& g, int& exit_code) {
+  const auto s = resolve_settings(g, true, exit_code);
+  if (!s) return std::nullopt;
+  auto conn = open_connection(g, *s);
+  if (!conn) {
+    exit_code = cli::kRuntimeFailure;
+    return std::nullopt;
+  }
+  conn->session().start_receiver();
+  return conn;
+}
+
 void add_record_flags(CLI::App& app, RecordFlags& f) {
   app.add_option_function<std::string>(
          "--log", [&f](const std::string& v) { f.log = v, f.log_given = true; },

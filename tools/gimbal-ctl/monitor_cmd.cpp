@@ -108,12 +108,9 @@ Command add_monitor_command(CLI::App& parent, Globals& g) {
   app->footer("Keys: q quit, r switch the chart between angles and rates.\n\nExamples:\n  gimbal-ctl -d sim monitor\n");
   return {app, [&g]() -> int {
             int code = 0;
-            auto s = resolve_settings(g, true, code);
-            if (!s) return code;
-            auto conn = open_connection(g, *s);
-            if (!conn) return cli::kRuntimeFailure;
+            auto conn = open_receiving(g, code);
+            if (!conn) return code;
             auto& session = conn->session();
-            session.start_receiver();
             std::deque<Point> hist;
             std::vector<gimbal::TelemetrySample> batch;
             bool rates = false;

@@ -30,12 +30,9 @@ Command add_status_command(CLI::App& parent, Globals& g) {
       "\nExamples:\n  gimbal-ctl -d sim status\n  gimbal-ctl -d /dev/ttyUSB0@1000000 status --format json\n");
   return {app, [&g]() -> int {
             int code = 0;
-            auto s = resolve_settings(g, true, code);
-            if (!s) return code;
-            auto conn = open_connection(g, *s);
-            if (!conn) return cli::kRuntimeFailure;
+            auto conn = open_receiving(g, code);
+            if (!conn) return code;
             auto& session = conn->session();
-            session.start_receiver();
             const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(duration_s);
             while (std::chrono::steady_clock::now() < until && !cli::pending_signal())
               std::this_thread::sleep_for(std::chrono::milliseconds(20));
