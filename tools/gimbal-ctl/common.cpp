@@ -340,23 +340,38 @@ std::string link_text(const gimbal::LinkHealth& h) {
                      h.decoder.corrupt, h.decoder.dropped);
 }
 
-}  // namespace
+// The counters of a run's sessions (one more after each reconnect), added up.
+struct LinkTotals {
+  std::uint64_t good = 0, corrupt = 0, dropped = 0, discarded = 0;
+  std::uint64_t samples = 0, unpaired = 0, imu = 0;
+  std::uint64_t hangups = 0, timeouts = 0, resets = 0, silences = 0;
+};
 
-std::string fault_summary(const std::vector<gimbal::LinkHealth>& sessions, std::uint64_t reconnects) {
-  std::uint64_t corrupt = 0, dropped = 0, discarded = 0, hangups = 0, timeouts = 0, resets = 0, silences = 0;
+LinkTotals add_up(const std::vector<gimbal::LinkHealth>& sessions) {
+  LinkTotals t;
   for (const auto& h : sessions) {
-    corrupt += h.decoder.corrupt;
-    dropped += h.decoder.dropped;
-    discarded += h.decoder.bytes_discarded;
-    hangups += h.faults.hangups;
-    timeouts += h.faults.telemetry_timeouts;
-    resets += h.faults.gateway_resets;
-    silences += h.faults.servo_silences;
+    t.good += h.decoder.good;
+    t.corrupt += h.decoder.corrupt;
+    t.dropped += h.decoder.dropped;
+    t.discarded += h.decoder.bytes_discarded;
+    t.samples += h.assembler.samples;
+    t.unpaired += h.assembler.unpaired_y;
+    t.imu += h.assembler.imu_samples;
+    t.hangups += h.faults.hangups;
+    t.timeouts += h.faults.telemetry_timeouts;
+    t.resets += h.faults.gateway_resets;
+    t.silences += h.faults.servo_silences;
   }
+  return t;
+}
+
+std::string fault_summary(const LinkTotals& t, std::uint64_t reconnects) {
   return fmt::format("faults: {} corrupt frames, {} frames dropped, {} bytes discarded, {} hangups, {} telemetry "
                      "timeouts, {} gateway resets, {} servo silences; {} reconnects",
-                     corrupt, dropped, discarded, hangups, timeouts, resets, silences, reconnects);
+                     t.corrupt, t.dropped, t.discarded, t.hangups, t.timeouts, t.resets, t.silences, reconnects);
 }
+
+}  // namespace
 
 int run_motion(const Globals& g, const Settings& s, const RecordFlags& rec, const MotionJob& job) {
   auto conn = open_connection(g, s);
@@ -483,20 +498,12 @@ int run_motion(const Globals& g, const Settings& s, const RecordFlags& rec, cons
   info(g, fmt::format("ticks: {} sent, {} late (> 1 ms), latency p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms ({})",
                       timing_total.ticks, timing_total.late_ticks, timing_total.p50_ms, timing_total.p99_ms,
                       timing_total.max_ms, run.realtime ? fmt::format("SCHED_FIFO {}", g.rt_priority) : "normal scheduling"));
-  std::uint64_t good = 0, corrupt = 0, dropped = 0, samples = 0, unpaired = 0, imu = 0;
-  for (const auto& h : healths) {
-    good += h.decoder.good;
-    corrupt += h.decoder.corrupt;
-    dropped += h.decoder.dropped;
-    samples += h.assembler.samples;
-    unpaired += h.assembler.unpaired_y;
-    imu += h.assembler.imu_samples;
-  }
+  const LinkTotals totals = add_up(healths);
   info(g, fmt::format("link: {} frames, {} corrupt, {} dropped, {} servo ticks, {} without servo Y, {} IMU samples",
-                      good, corrupt, dropped, samples, unpaired, imu));
+                      totals.good, totals.corrupt, totals.dropped, totals.samples, totals.unpaired, totals.imu));
   // Always said when anything went wrong, even with -q.
-  const std::string faults = fault_summary(healths, reconnects);
-  if (code == kExitLinkLost || code == kExitDeviceFault || reconnects > 0 || corrupt > 0 || dropped > 0)
+  const std::string faults = fault_summary(totals, reconnects);
+  if (code == kExitLinkLost || code == kExitDeviceFault || reconnects > 0 || totals.corrupt > 0 || totals.dropped > 0)
     std::cerr << faults << "\n";
   else
     info(g, faults);
