@@ -6,7 +6,7 @@
 set -uo pipefail
 bin=$(cd "$1" && pwd)
 src=$(cd "$(dirname "$0")/../.." && pwd)
-tmp=$(mktemp -d)
+source "$(dirname "$0")/lib/common.bash"
 export XDG_CONFIG_HOME=$tmp/config
 unset GIMBAL_DEVICE
 simpid=
@@ -16,10 +16,6 @@ cleanup() {
 }
 trap cleanup EXIT
 if [[ ! -x $bin/gimbal-sim ]]; then echo "skip: no gimbal-sim in $bin"; exit 0; fi
-fails=0
-check() {
-  if [[ $2 -ne $3 ]]; then echo "FAIL $1: exit $3, expected $2"; fails=$((fails + 1)); else echo "ok   $1"; fi
-}
 
 "$bin/gimbal-sim" --truth-out "$tmp/truth.json" --duration-s 240 >"$tmp/slave.txt" 2>"$tmp/sim.err" &
 simpid=$!

@@ -6,7 +6,7 @@
 set -uo pipefail
 bin=$(cd "$1" && pwd)
 src=$(cd "$(dirname "$0")/../.." && pwd)
-tmp=$(mktemp -d)
+source "$(dirname "$0")/lib/common.bash"
 export XDG_CONFIG_HOME=$tmp/config  # never the user's settings or zero
 unset GIMBAL_DEVICE
 cleanup() {
@@ -14,17 +14,10 @@ cleanup() {
   rm -rf "$tmp"
 }
 trap cleanup EXIT
-fails=0
 ctl=$bin/gimbal-ctl
 # The 100 ms link watchdog is tested exactly in the unit tests (fake clock); a
 # shared CI machine can stall a process longer than that, so motion here gets 1 s.
 export GIMBAL_CTL_TEST_LINK="--link-lost-ms 1000"
-check() {  # check NAME EXPECTED_RC ACTUAL_RC
-  if [[ $2 -ne $3 ]]; then echo "FAIL $1: exit $3, expected $2"; fails=$((fails + 1)); else echo "ok   $1"; fi
-}
-expect_text() {  # expect_text NAME FILE PATTERN
-  if grep -qE -- "$3" "$2"; then echo "ok   $1"; else echo "FAIL $1: no '$3' in:"; cat "$2"; fails=$((fails + 1)); fi
-}
 
 "$ctl" --help >"$tmp/help.txt" 2>&1
 check "--help exits 0" 0 $?

@@ -4,20 +4,13 @@
 # Usage: gimbal_sim.sh BIN_DIR
 set -uo pipefail
 bin=$1
-tmp=$(mktemp -d)
+source "$(dirname "$0")/lib/common.bash"
 sim_pid=
 cleanup() {
   [[ -n $sim_pid ]] && kill "$sim_pid" 2>/dev/null
   rm -rf "$tmp"
 }
 trap cleanup EXIT
-fails=0
-check() {  # check NAME EXPECTED_RC ACTUAL_RC
-  if [[ $2 -ne $3 ]]; then echo "FAIL $1: exit $3, expected $2"; fails=$((fails + 1)); else echo "ok   $1"; fi
-}
-expect_text() {  # expect_text NAME FILE PATTERN
-  if grep -qE -- "$3" "$2"; then echo "ok   $1"; else echo "FAIL $1: no '$3' in:"; cat "$2"; fails=$((fails + 1)); fi
-}
 
 "$bin/gimbal-sim" --print-config >"$tmp/config.json"
 check "--print-config exits 0" 0 $?

@@ -5,10 +5,7 @@
 # `imucal-fit --encoder-lut-x/-y`. Usage: imucal_encoder.sh BIN_DIR
 set -uo pipefail
 bin=$1
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fails=0
-check() { if [[ $2 -ne $3 ]]; then echo "FAIL $1: exit $3, expected $2"; fails=$((fails + 1)); else echo "ok   $1"; fi; }
+source "$(dirname "$0")/lib/common.bash"
 worst_scale() {  # the largest scale error (ppm) in imucal-fit's truth table
   awk '/errors against truth/{on=1; next} on && NF>=5 && $1 ~ /^(acc|gyr)/ {if ($2>m) m=$2} END{print m+0}' "$1"
 }
