@@ -168,6 +168,11 @@ struct Builder {
     figures.push_back(f);
     return {};
   }
+  // A figure whose data is one file, NAME.dat, written first.
+  imucal::Result<void> add(const Figure& f, const std::string& data, const Script& s) {
+    if (auto r = write_text(dir / (f.name + ".dat"), data); !r) return r;
+    return add(f, s);
+  }
 };
 
 // Angle rate norm |ω_S| = √(θ̇_out² + θ̇_in²) (ω's two parts are perpendicular), deg/s,
@@ -364,7 +369,6 @@ imucal::Result<void> error_figures(Builder& b, const ReportInput& in) {
       dat += "\n";
     }
     const std::string name = "errors_" + s;
-    if (auto w = write_text(b.dir / (name + ".dat"), dat); !w) return w;
     const std::string body = fmt::format(
         "set title {}\nset style data histograms\nset style histogram clustered gap 1\n"
         "set style fill solid 0.85 border -1\nset boxwidth 0.9\nset yrange [0:*]\nset ylabel {}\n"
@@ -375,7 +379,7 @@ imucal::Result<void> error_figures(Builder& b, const ReportInput& in) {
     if (auto r =
             b.add({name, s + ": mean absolute error per run",
                    "Mean absolute error of the calibrated signal per axis, one bar per run (seed figs. 4.6, 4.7)."},
-                  {s + ": mean absolute error per axis and run", 800, 420, body});
+                  dat, {s + ": mean absolute error per axis and run", 800, 420, body});
         !r)
       return r;
   }
@@ -392,7 +396,6 @@ imucal::Result<void> encoder_figures(Builder& b, const ReportInput& in) {
     std::string dat = "# reading_deg error_before_deg error_after_deg (after: the int16 firmware table)\n";
     for (std::size_t c = 0; c < e.size(); ++c)
       dat += fmt::format("{:.6g} {:.6g} {:.6g}\n", c * dpc, e[c] * dpc, (e[c] - q[c]) * dpc);
-    if (auto w = write_text(b.dir / (name + ".dat"), dat); !w) return w;
     const std::string body = fmt::format(
         "set title {}\nset xlabel \"encoder reading [°]\"\nset ylabel \"error [°]\"\nset xrange [0:360]\n"
         "set xtics 45\nplot \"{}.dat\" using 1:2 with lines lw 1.5 lc rgb \"#d62728\" title \"before: reading − true "
@@ -403,7 +406,7 @@ imucal::Result<void> encoder_figures(Builder& b, const ReportInput& in) {
     if (auto r = b.add({name, "servo " + axis + ": encoder table",
                         "The encoder's periodic error as the table models it (before) and what the servo's "
                         "integer table leaves of it (after): the quantisation to whole counts."},
-                       {"servo " + axis + ": encoder error before and after the table", 1000, 420, body});
+                       dat, {"servo " + axis + ": encoder error before and after the table", 1000, 420, body});
         !r)
       return r;
   }
