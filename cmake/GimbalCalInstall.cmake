@@ -32,3 +32,7 @@ foreach(_pc imucal gimbal)
     ${PROJECT_BINARY_DIR}/gimbalcal-${_pc}.pc @ONLY)
   install(FILES ${PROJECT_BINARY_DIR}/gimbalcal-${_pc}.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 endforeach()
+
+# The example motion profiles, so that an installed gimbal-ctl has a profile to run.
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/examples/profiles/
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/gimbalcal/profiles FILES_MATCHING PATTERN "*.txt")

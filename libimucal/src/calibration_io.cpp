@@ -57,8 +57,10 @@ class CalReader {
   Result<SensorCalibration> sensor(const std::string& key, const Json& j,
                                    const std::string& path) const;
   Result<void> check_format(const Json& root) const;
+  Result<std::string> unit(const Json& j, SensorKind kind, const std::string& path) const;
 
   std::string file_;
+  mutable std::vector<std::string> notes_;
 };
 
 std::string got(const Json& j) { return std::string(", got ") + j.type_name(); }
@@ -120,12 +122,9 @@ Result<SensorCalibration> CalReader::sensor(const std::string& key, const Json& 
                "\"" + *kind_text + "\" does not match sensor " + key + " (a " +
                    std::string(to_string(info->kind)) + ")");
 
-  s.unit = std::string(si_unit(s.kind));
-  if (j.contains("unit")) {
-    auto u = string(j["unit"], path + ".unit");
-    if (!u) return std::unexpected(u.error());
-    s.unit = std::move(*u);
-  }
+  auto u = unit(j, s.kind, path + ".unit");
+  if (!u) return std::unexpected(u.error());
+  s.unit = std::move(*u);
   if (j.contains("model")) {
     auto m = string(j["model"], path + ".model");
     if (!m) return std::unexpected(m.error());
@@ -197,6 +196,34 @@ Result<SensorCalibration> CalReader::sensor(const std::string& key, const Json& 
   return s;
 }
 
+Result<std::string> CalReader::unit(const Json& j, SensorKind kind, const std::string& path) const {
+  const std::string si(si_unit(kind));
+  if (!j.contains("unit")) {
+    notes_.push_back(path + " missing: " + si + " assumed from the sensor's kind");
+    return si;
+  }
+  auto u = string(j["unit"], path);
+  if (!u) return std::unexpected(u.error());
+  // The spec's ASCII spellings, and the Unicode ones a person types.
+  struct Alias {
+    std::string_view text, unit;
+  };
+  constexpr Alias kAliases[] = {{"m/s\u00B2", "m/s^2"}, {"\u00B5T", "uT"}, {"\u03BCT", "uT"}, {"normalized", "normalised"}};
+  for (const auto& a : kAliases)
+    if (*u == a.text) {
+      notes_.push_back(path + ": \"" + *u + "\" read as \"" + std::string(a.unit) + "\"");
+      *u = a.unit;
+    }
+  if (kind == SensorKind::mag) {
+    if (*u == "uT" || *u == "normalised") return u;
+    return bad(path, "expected \"uT\" or \"normalised\" for a magnetometer, got \"" + *u + "\"");
+  }
+  if (*u != si)
+    return bad(Errc::invalid_data, path,
+               "expected \"" + si + "\" (matrix and offset map raw counts to SI), got \"" + *u + "\"");
+  return u;
+}
+
 Result<void> CalReader::check_format(const Json& root) const {
   const std::string expected = std::string("expected \"") + kCalibrationFormat + "\"";
   if (!root.contains("format")) return bad("format", "missing (" + expected + ")");
@@ -211,6 +238,9 @@ Result<void> CalReader::check_format(const Json& root) const {
   if (major != "1")
     return bad(Errc::unsupported, "format",
                "\"" + tag + "\" is not supported (this reader reads " + kCalibrationFormat + ")");
+  if (tag != kCalibrationFormat)
+    notes_.push_back("format \"" + tag + "\" is newer than this reader's \"" + kCalibrationFormat +
+                     "\": fields it does not know are kept and ignored");
   return {};
 }
 
@@ -232,11 +262,15 @@ Result<Calibration> CalReader::read(std::string_view text) {
     if (!g) return std::unexpected(g.error());
     if (*g <= 0) return bad("gravity", "expected a positive number (m/s^2)");
     c.gravity_m_s2 = *g;
+  } else {
+    notes_.push_back("gravity missing: 9.80665 m/s^2 (standard gravity) assumed");
   }
   if (root.contains("base_tilt_rad")) {
     auto t = vector<2>(root["base_tilt_rad"], "base_tilt_rad");
     if (!t) return std::unexpected(t.error());
     c.base_tilt_rad = *t;
+  } else {
+    notes_.push_back("base_tilt_rad missing: [0, 0] (a level base) assumed");
   }
   if (!root.contains("sensors")) return bad("sensors", "missing");
   const Json& sensors = root["sensors"];
@@ -249,6 +283,7 @@ Result<Calibration> CalReader::read(std::string_view text) {
   }
   for (auto it = root.begin(); it != root.end(); ++it)
     if (!known(kTopFields, it.key())) c.extra[it.key()] = it.value().dump();
+  c.notes = std::move(notes_);
   return c;
 }
 

@@ -73,6 +73,21 @@ TEST(ProfileParser, RefusesWrongKind) {
   expect_error("PERIODIC extra\n", 1, "the ID line holds only the ID");
 }
 
+TEST(ProfileParser, SkipsAByteOrderMark) {
+  const auto p = parse_profile("\xEF\xBB\xBFPERIODIC\n1 rate 80 rate 100 60\n", "bom.txt");
+  ASSERT_TRUE(p) << p.error().what();
+  EXPECT_EQ(p->kind, ProfileKind::periodic);
+  EXPECT_DOUBLE_EQ(p->duration_s(), 60.0);
+}
+
+TEST(ProfileParser, NamesInvisibleCharactersInMessages) {
+  // A BOM in the middle of a file (two files pasted together) and a no-break space
+  // typed instead of a space: the message says what is there.
+  expect_error("# c\n\xEF\xBB\xBFPERIODIC\n1 rate 80 rate 100 60\n", 2, "got \"<U+FEFF>PERIODIC\"");
+  expect_error("PERIODIC\n1 rate 80\xC2\xA0rate 100 60\n", 2, "<U+00A0>");
+  expect_error("PERIODIC\n1 rate 8\x01 rate 100 60\n", 2, "got \"8<U+0001>\"");
+}
+
 TEST(ProfileParser, RefusesEmptyFilesAndFilesWithoutRows) {
   expect_error("# only a comment\n\n", 0, "empty file");
   expect_error("PERIODIC\nrepeat 2\n# nothing\n", 1, "no data rows");

@@ -223,6 +223,38 @@ TEST(CalibrationIo, OptionalFieldsTakeDefaults) {
   EXPECT_EQ(s.samples, 0u);
 }
 
+TEST(CalibrationIo, EveryDefaultAndNormalisationIsNoted) {
+  auto c = parse_calibration(
+      R"({"format": "imucal-calibration/1.1", "sensors": {"gyr2": {"kind": "gyro",
+         "matrix": [[1,0,0],[0,1,0],[0,0,1]], "offset": [0,0,0]},
+         "acc1": {"kind": "accel", "unit": "m/s²", "matrix": [[1,0,0],[0,1,0],[0,0,1]], "offset": [0,0,0]},
+         "comp": {"kind": "mag", "unit": "µT", "matrix": [[1,0,0],[0,1,0],[0,0,1]], "offset": [0,0,0]}}})",
+      "min.json");
+  ASSERT_TRUE(c) << c.error().what();
+  EXPECT_EQ(c->sensors.at("acc1").unit, "m/s^2");
+  EXPECT_EQ(c->sensors.at("comp").unit, "uT");
+  EXPECT_THAT(c->notes, ::testing::UnorderedElementsAre(
+                            HasSubstr("\"imucal-calibration/1.1\" is newer"), HasSubstr("gravity missing: 9.80665"),
+                            HasSubstr("base_tilt_rad missing: [0, 0]"),
+                            HasSubstr("sensors.gyr2.unit missing: rad/s assumed"),
+                            HasSubstr("sensors.acc1.unit: \"m/s²\" read as \"m/s^2\""),
+                            HasSubstr("sensors.comp.unit: \"µT\" read as \"uT\"")));
+  // A file as the writer writes it carries no note.
+  auto full = parse_calibration(format_calibration(random_calibration(5)), "full.json");
+  ASSERT_TRUE(full) << full.error().what();
+  EXPECT_TRUE(full->notes.empty()) << full->notes.front();
+}
+
+TEST(CalibrationIo, UnitsOutsideTheSpecAreRefused) {
+  Error e = parse_err(with_gyr1("unit", "\"deg/s\""));
+  EXPECT_EQ(e.code, Errc::invalid_data);
+  EXPECT_EQ(e.what(), "cal.json: sensors.gyr1.unit: expected \"rad/s\" (matrix and offset map raw counts to SI), got "
+                      "\"deg/s\"");
+  e = parse_err(R"({"format": "imucal-calibration/1", "sensors": {"comp": {"kind": "mag", "unit": "G",
+                   "matrix": [[1,0,0],[0,1,0],[0,0,1]], "offset": [0,0,0]}}})");
+  EXPECT_EQ(e.what(), "cal.json: sensors.comp.unit: expected \"uT\" or \"normalised\" for a magnetometer, got \"G\"");
+}
+
 TEST(CalibrationIo, BadMatrixElementNamesItsJsonPath) {
   const Error e = parse_err(with_gyr1("matrix", R"([[1,0,0],[0,1,0],[0,"x",1]])"));
   EXPECT_EQ(e.code, Errc::parse_error);

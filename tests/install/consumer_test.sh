@@ -12,4 +12,7 @@ cmake --build "$tmp/consumer" >/dev/null
 "$tmp/consumer/consumer"
 libdir=$(ls -d "$tmp"/prefix/lib*/pkgconfig | head -1)
 PKG_CONFIG_PATH=$libdir pkg-config --cflags --libs gimbalcal-gimbal | grep -q -- -lgimbalcal-gimbal
+for f in calibration.txt calibration_short.txt; do
+  [[ -f $tmp/prefix/share/gimbalcal/profiles/$f ]] || { echo "share/gimbalcal/profiles/$f not installed" >&2; exit 1; }
+done
 echo "consumer built and ran against the installed package"

@@ -101,7 +101,9 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", quiet, "No statistics on stderr at the end");
   app.footer(
       "Examples:\n"
-      "  dev=$(gimbal-sim --truth-out truth.json | head -1)   # then open $dev at any baud\n"
+      "  gimbal-sim --link /tmp/gimbal0 --truth-out truth.json &    # serve in the background\n"
+      "  until [ -e /tmp/gimbal0 ]; do sleep 0.1; done; gimbal-ctl -d /tmp/gimbal0 status\n"
+      "  gimbal-sim > dev.txt &   # the device path is dev.txt's first line once it exists\n"
       "  gimbal-sim --link /tmp/gimbal0 --baud 115200 --telemetry reduced &\n"
       "  gimbal-sim --print-config > sim.json; gimbal-sim --config sim.json --duration-s 60\n\n" +
       cli::exit_codes_help(false, true) +

@@ -30,10 +30,10 @@ int usage_error(const std::string& what) {
 
 int main(int argc, char** argv) {
   CLI::App app{
-      "Estimates the servo encoder's periodic error from a constant-rate run and writes the\n"
+      "imucal-encoder: the servo encoder's periodic error from a constant-rate run, and the\n"
       "correction table (CSV for imucal-fit, C header for the servo firmware).\n"
       "The summary (stdout) puts the uncorrected run and each estimator side by side."};
-  app.set_version_flag("--version", GIMBALCAL_VERSION);
+  app.set_version_flag("--version", std::string("imucal-encoder ") + GIMBALCAL_VERSION);
   std::string run_path, axis, estimator_name = "both", lut_out, header_out, stats_out, check_lut, symbol;
   int harmonics = imucal::EncoderLutOptions{}.harmonics;
   double from_s = -std::numeric_limits<double>::infinity(), to_s = std::numeric_limits<double>::infinity();

@@ -9,6 +9,13 @@
 
 namespace imucal_fit {
 
+imucal::Result<imucal::Calibration> read_calibration_file(const std::string& path, const std::string& who) {
+  auto cal = imucal::read_calibration(path);
+  if (cal)
+    for (const auto& note : cal->notes) fmt::print(stderr, "{}: {}: note: {}\n", who, path, note);
+  return cal;
+}
+
 bool is_run_log(const std::string& path) {
   std::ifstream f(path);
   std::string line;

@@ -10,6 +10,10 @@
 
 namespace imucal_fit {
 
+// Reads a calibration JSON and prints what the reader assumed (Calibration::notes) on
+// stderr, once, as "WHO: PATH: note: ..." (WHO is "imucal-fit" or "imucal-fit COMMAND").
+imucal::Result<imucal::Calibration> read_calibration_file(const std::string& path, const std::string& who);
+
 // True when the file's first line names the run-log format; otherwise it is a table.
 bool is_run_log(const std::string& path);
 

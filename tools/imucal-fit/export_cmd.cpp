@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "calibration_io.hpp"
 #include "cli.hpp"
 #include "commands.hpp"
 
@@ -30,7 +31,7 @@ struct Args {
 };
 
 int run_export(Args a) {
-  auto cal = imucal::read_calibration(a.calibration);
+  auto cal = read_calibration_file(a.calibration, "imucal-fit");
   if (!cal) {
     fmt::print(stderr, "imucal-fit: {}\n", cal.error().what());
     return cli::kRuntimeFailure;

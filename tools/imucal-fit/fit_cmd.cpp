@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "calibration_io.hpp"
 #include "cli.hpp"
 #include "commands.hpp"
 #include "report.hpp"
@@ -180,7 +181,7 @@ int run_fit(const Args& a) {
     if (const int rc = report_for_fit(a.report, a.logs, logs, *result, o, others, a.quiet); rc != cli::kOk) return rc;
   }
   if (!a.truth.empty()) {
-    auto truth = imucal::read_calibration(a.truth);
+    auto truth = read_calibration_file(a.truth, "imucal-fit");
     if (!truth) {
       fmt::print(stderr, "imucal-fit: {}\n", truth.error().what());
       return cli::kRuntimeFailure;
@@ -208,16 +209,8 @@ imucal::Result<imucal::RunLog> read_gimbal_run(const std::string& path, imucal::
 }
 
 imucal::Result<imucal::Calibration> read_si_calibration(const std::string& path) {
-  auto cal = imucal::read_calibration(path);
-  if (!cal) return cal;
-  for (const auto& [name, s] : cal->sensors)
-    if (s.kind != imucal::SensorKind::mag && s.unit != imucal::si_unit(s.kind))
-      return imucal::fail(imucal::Errc::invalid_data,
-                          fmt::format("sensors.{}.unit: expected \"{}\" (matrix and offset map raw counts to SI), got "
-                                      "\"{}\"",
-                                      name, imucal::si_unit(s.kind), s.unit),
-                          path);
-  return cal;
+  // The reader refuses a gyro or accelerometer whose unit is not SI (calibration.hpp).
+  return read_calibration_file(path, "imucal-fit");
 }
 
 Command add_fit_command(CLI::App& parent) {

@@ -45,7 +45,7 @@ int run_mag(const Args& a) {
   }
   imucal::Calibration cal;
   if (!a.merge.empty()) {
-    auto base = imucal::read_calibration(a.merge);
+    auto base = read_calibration_file(a.merge, "imucal-fit mag");
     if (!base) {
       fmt::print(stderr, "imucal-fit mag: {}\n", base.error().what());
       return cli::kRuntimeFailure;

@@ -89,7 +89,7 @@ int run_noise(const Args& a) {
   }
   imucal::Calibration cal;
   if (!a.calibration.empty()) {
-    auto c = imucal::read_calibration(a.calibration);
+    auto c = read_calibration_file(a.calibration, "imucal-fit noise");
     if (!c) {
       fmt::print(stderr, "imucal-fit noise: {}\n", c.error().what());
       return cli::kRuntimeFailure;

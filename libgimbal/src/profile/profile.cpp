@@ -61,10 +61,34 @@ std::vector<std::string_view> split_fields(std::string_view line) {
   return out;
 }
 
+// Characters a text editor does not show, named in messages so that a refusal of
+// "PERIODIC" can be understood: a byte-order mark, no-break and zero-width spaces.
+struct Invisible {
+  std::string_view utf8;
+  std::string_view name;
+};
+constexpr Invisible kInvisible[] = {
+    {"\xEF\xBB\xBF", "U+FEFF"}, {"\xC2\xA0", "U+00A0"}, {"\xE2\x80\x8B", "U+200B"},
+    {"\xE2\x80\xAF", "U+202F"}, {"\xE2\x80\x8C", "U+200C"}, {"\xE2\x80\x8D", "U+200D"},
+};
+
 std::string quoted(std::string_view s) {
   constexpr std::size_t kMax = 40;
+  const std::string_view head = s.substr(0, kMax);
   std::string out = "\"";
-  for (char c : s.substr(0, kMax)) out += (static_cast<unsigned char>(c) < 0x20) ? '?' : c;
+  for (std::size_t i = 0; i < head.size();) {
+    bool named = false;
+    for (const auto& inv : kInvisible)
+      if (head.substr(i).starts_with(inv.utf8)) {
+        out += fmt::format("<{}>", inv.name);
+        i += inv.utf8.size();
+        named = true;
+        break;
+      }
+    if (named) continue;
+    const auto c = static_cast<unsigned char>(head[i++]);
+    out += c < 0x20 || c == 0x7F ? fmt::format("<U+{:04X}>", c) : std::string(1, static_cast<char>(c));
+  }
   if (s.size() > kMax) out += "...";
   return out + "\"";
 }
@@ -95,7 +119,8 @@ class Parser {
     std::size_t id_line = 0;
     std::size_t expected_index = 1;
     std::size_t line_no = 0;
-    std::size_t pos = 0;
+    // A byte-order mark from an editor that saves "UTF-8 with BOM" is not content.
+    std::size_t pos = text.starts_with("\xEF\xBB\xBF") ? 3 : 0;
     while (pos <= text.size()) {
       const std::size_t nl = text.find('\n', pos);
       std::string_view line = text.substr(pos, nl == std::string_view::npos ? std::string_view::npos : nl - pos);
