@@ -238,6 +238,19 @@ TEST(ParseRunLog, KeepsKeyValueCommentsBetweenRowsWithTheirPosition) {
   EXPECT_EQ(log.metadata.size(), 1u);
 }
 
+TEST(ParseRunLog, RecordingEndFromOurWritersFinalStopLine) {
+  const std::string head = "# format: gimbal-log/1\n# writer: libgimbal 0.1.0\nt,a\n0,1\n1,2\n";
+  EXPECT_EQ(parse_ok(head + "# stop: finished\n").recording_end, RecordingEnd::complete);
+  // Killed mid-run: no stop line, or one that is not after the last row.
+  EXPECT_EQ(parse_ok(head).recording_end, RecordingEnd::interrupted);
+  EXPECT_EQ(parse_ok(head + "# stop: finished\n2,3\n").recording_end, RecordingEnd::interrupted);
+  EXPECT_EQ(parse_ok(head + "# fault: link_lost: x\n").recording_end, RecordingEnd::interrupted);
+  // Other writers promise no stop line: nothing to conclude.
+  EXPECT_EQ(parse_ok("# format: gimbal-log/1\n# writer: other 2\nt,a\n0,1\n").recording_end, RecordingEnd::unknown);
+  EXPECT_EQ(parse_ok("# format: gimbal-log/1\nt,a\n0,1\n").recording_end, RecordingEnd::unknown);
+  EXPECT_EQ(to_string(RecordingEnd::interrupted), "interrupted");
+}
+
 TEST(ParseRunLog, HeaderOnlyGivesZeroRows) {
   const RunLog log = parse_ok("t,a\n");
   EXPECT_EQ(log.rows(), 0u);

@@ -32,6 +32,16 @@ struct LogComment {
   std::string value;
 };
 
+// How a recording ended, as its comment lines tell. A recorder that names itself
+// in the metadata (`writer: libgimbal …`, see kRecorderWriterPrefix) ends every
+// recording it closes with a `# stop: REASON` line after the last row; a log of
+// that writer without it was interrupted (the recorder was killed or lost power),
+// so its last rows may be missing. Other writers promise nothing: unknown.
+enum class RecordingEnd { unknown, complete, interrupted };
+IMUCAL_EXPORT std::string_view to_string(RecordingEnd e) noexcept;
+// The `writer` metadata value prefix of the recorder that writes the stop line.
+inline constexpr std::string_view kRecorderWriterPrefix = "libgimbal";
+
 class IMUCAL_EXPORT RunLog {
  public:
   using Column = std::vector<double>;
@@ -68,6 +78,9 @@ class IMUCAL_EXPORT RunLog {
 
   // Metadata lines found between data rows, in file order (rows non-decreasing).
   std::vector<LogComment> row_comments;
+
+  // Set by the reader from `writer` and the last `stop` comment (see RecordingEnd).
+  RecordingEnd recording_end = RecordingEnd::unknown;
 
  private:
   friend struct detail::RunLogAccess;

@@ -43,6 +43,14 @@ std::optional<std::pair<std::string, std::string>> parse_meta(std::string_view l
   return std::pair{std::string(key), std::string(trim(line.substr(colon + 1)))};
 }
 
+// Only our recorder promises a final `# stop:` line after the last row.
+RecordingEnd recording_end(const RunLog& log) {
+  if (!log.meta("writer").starts_with(kRecorderWriterPrefix)) return RecordingEnd::unknown;
+  const bool stopped = !log.row_comments.empty() && log.row_comments.back().key == "stop" &&
+                       log.row_comments.back().row == log.rows();
+  return stopped ? RecordingEnd::complete : RecordingEnd::interrupted;
+}
+
 // The field as shown in a message: quoted, at most 40 bytes, control bytes as '?'.
 std::string quote(std::string_view s) {
   std::string out = "\"";
@@ -293,10 +301,20 @@ Result<RunLog> Reader::run() {
       if (names_[c] == "x_angle_meas" || names_[c] == "y_angle_meas") unwrap_deg(data_[c]);
   if (report_) report_->lines_read = line_number_;
   detail::RunLogAccess::assign(log, std::move(names_), std::move(data_), rows);
+  log.recording_end = recording_end(log);
   return log;
 }
 
 }  // namespace
+
+std::string_view to_string(RecordingEnd e) noexcept {
+  switch (e) {
+    case RecordingEnd::complete: return "complete";
+    case RecordingEnd::interrupted: return "interrupted";
+    case RecordingEnd::unknown: break;
+  }
+  return "unknown";
+}
 
 Result<RunLog> parse_run_log(std::string_view text, std::string_view name,
                              const ReadLogOptions& options, ReadLogReport* report) {
