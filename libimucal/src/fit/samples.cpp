@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 
 #include <imucal/differentiator.hpp>
@@ -24,12 +25,14 @@ Result<LogSamples> select_samples(const RunLog& log, const std::vector<std::stri
 
   std::vector<bool> fresh(m.size(), true), repeated(m.size(), false);
   if (const auto* index = log.find("imu_data_index"); index && o.drop_repeated_imu_samples) {
+    // A recorder that logs every n-th IMU sample says so (`imu_index_step`): that step is no loss.
+    const double step = std::max(1.0, std::atof(log.meta("imu_index_step").c_str()));
     double prev = std::numeric_limits<double>::quiet_NaN();
     for (std::size_t k = 0; k < m.size(); ++k) {
       const double v = (*index)[m.row[k]];
       if (std::isfinite(v) && std::isfinite(prev)) {
         if (v == prev) fresh[k] = false, repeated[k] = true, ++counts.repeated_rows;
-        else if (v > prev + 1.5) ++counts.index_jumps;
+        else if (v > prev + step + 0.5) ++counts.index_jumps;
       }
       if (std::isfinite(v)) prev = v;
     }
