@@ -30,6 +30,9 @@ struct SessionOptions {
   // Telemetry asked for in connect() by a LinkConfig at the gateway's current baud;
   // nullopt keeps what the gateway reports. Full needs ≥ 500 kbaud on a real UART.
   std::optional<TelemetryMode> telemetry = TelemetryMode::full;
+  // With `telemetry` unset and this > 0: full when the gateway reports at least this
+  // baud, else reduced (the gateway knows its baud; a bare tty path does not).
+  std::uint32_t full_telemetry_min_baud = 0;
   std::int64_t request_timeout_ms = 100;  // per attempt
   int retries = 2;                        // further attempts after the first
   std::int64_t link_lost_ms = 100;        // no telemetry for this long: link lost

@@ -313,10 +313,13 @@ Result<std::unique_ptr<Session>> Session::connect(std::unique_ptr<ByteStream> st
                                                        s.info->protocol_version, kProtocolVersion));
   s.mode = s.info->telemetry;
   std::unique_ptr<Session> session(new Session(std::move(impl)));
-  if (options.telemetry && *options.telemetry != session->impl_->mode) {
-    if (auto r = session->request(LinkConfig{session->impl_->info->baud_bps, *options.telemetry}); !r)
+  std::optional<TelemetryMode> want = options.telemetry;
+  if (!want && options.full_telemetry_min_baud > 0 && s.info->baud_bps > 0)
+    want = s.info->baud_bps >= options.full_telemetry_min_baud ? TelemetryMode::full : TelemetryMode::reduced;
+  if (want && *want != session->impl_->mode) {
+    if (auto r = session->request(LinkConfig{session->impl_->info->baud_bps, *want}); !r)
       return std::unexpected(r.error());
-    session->impl_->mode = *options.telemetry;
+    session->impl_->mode = *want;
   }
   {
     std::lock_guard lock(session->impl_->m);
