@@ -262,6 +262,7 @@ TEST(FaultRecording, ReconnectAfterAResetResumesTheLogWithAMarkedGap) {
   std::filesystem::create_directories(dir);
   RecorderOptions ro;
   ro.csv_path = dir / "gap.csv";
+  ro.overwrite = true;  // a scratch file a crashed earlier run may have left
   CoSimRig rig({}, plan("reset@1"));
   ro.clock = &rig.clock;
   auto rec = Recorder::open(ro);

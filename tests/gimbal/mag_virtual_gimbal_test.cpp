@@ -57,6 +57,7 @@ class Bench {
   imucal::RunLog record(const std::vector<Step>& steps, const std::filesystem::path& csv) {
     RecorderOptions ro;
     ro.csv_path = csv;
+    ro.overwrite = true;  // a scratch file a crashed earlier run may have left
     ro.created = "2024-01-01T00:00:00Z";
     auto rec = Recorder::open(ro);
     EXPECT_TRUE(rec) << rec.error().what();

@@ -56,7 +56,8 @@ TEST(Recorder, RowsReadBackWithMetadataInLogUnits) {
   TempDir dir;
   RecorderOptions o;
   o.csv_path = dir.path / "sub" / "run.csv";
-  o.matlab_path = dir.path / "run.m";
+  o.create_directory = true;  // one missing level, as for the default logs/ folder
+  o.matlab_path = dir.path / "run_export.m";
   o.device = "sim";
   o.profile = "calibration.txt";
   o.imu = "lab IMU #2";
@@ -82,6 +83,9 @@ TEST(Recorder, RowsReadBackWithMetadataInLogUnits) {
   EXPECT_EQ(log->meta("device"), "sim");
   EXPECT_EQ(log->meta("profile"), "calibration.txt");
   EXPECT_EQ(log->meta("imu"), "lab IMU #2");
+  EXPECT_EQ(log->meta("writer"), recorder_writer());
+  EXPECT_EQ(log->meta("imu_index_step"), "");  // full telemetry: every IMU sample
+  EXPECT_EQ(log->recording_end, imucal::RecordingEnd::complete);
   ASSERT_EQ(log->rows(), 50u);
   for (auto c : imucal::standard_columns()) EXPECT_TRUE(log->has(c)) << c;
   EXPECT_DOUBLE_EQ(log->at("t")[0], 0.0);
@@ -144,9 +148,116 @@ TEST(Recorder, FlushesAtLeastOncePerSecondOfData) {
 TEST(Recorder, OpenFailureNamesThePath) {
   RecorderOptions o;
   o.csv_path = "/proc/no/such/dir/run.csv";
+  o.create_directory = true;  // only one level: /proc/no/such is missing too
   auto rec = Recorder::open(o);
   ASSERT_FALSE(rec);
-  EXPECT_EQ(rec.error().code, imucal::Errc::io_error);
+  EXPECT_EQ(rec.error().code, imucal::Errc::invalid_data);
+  EXPECT_EQ(rec.error().what(),
+            "/proc/no/such/dir/run.csv: the folder /proc/no/such/dir does not exist (only the default logs/ folder is "
+            "created)");
+}
+
+TEST(Recorder, NeverReplacesAFileUnlessAsked) {
+  TempDir dir;
+  RecorderOptions o;
+  o.csv_path = dir.path / "run.csv";
+  {
+    std::ofstream(o.csv_path) << "precious\n";
+  }
+  auto rec = Recorder::open(o);
+  ASSERT_FALSE(rec);
+  EXPECT_EQ(rec.error().what(), o.csv_path.string() + ": exists; a recording never replaces a file unless asked to (--force)");
+  std::ifstream in(o.csv_path);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "precious");
+  // The Matlab export is protected the same way, before the CSV is created.
+  o.csv_path = dir.path / "other.csv";
+  o.matlab_path = dir.path / "export_run.m";
+  { std::ofstream(*o.matlab_path) << "x = 1;\n"; }
+  EXPECT_FALSE(Recorder::open(o));
+  EXPECT_FALSE(fs::exists(o.csv_path));
+  o.overwrite = true;
+  rec = Recorder::open(o);
+  ASSERT_TRUE(rec) << rec.error().what();
+  ASSERT_TRUE((*rec)->add(sample(0)));
+  ASSERT_TRUE((*rec)->close());
+  EXPECT_GT(fs::file_size(*o.matlab_path), 100u);
+}
+
+TEST(Recorder, CreatesOnlyOneMissingFolderLevelWhenAsked) {
+  TempDir dir;
+  RecorderOptions o;
+  o.csv_path = dir.path / "logs" / "run.csv";
+  auto rec = Recorder::open(o);
+  ASSERT_FALSE(rec);
+  EXPECT_NE(rec.error().message.find("the folder " + (dir.path / "logs").string() + " does not exist"), std::string::npos);
+  EXPECT_FALSE(fs::exists(dir.path / "logs"));
+  o.csv_path = dir.path / "a" / "b" / "run.csv";
+  o.create_directory = true;
+  EXPECT_FALSE(Recorder::open(o));
+  EXPECT_FALSE(fs::exists(dir.path / "a"));
+  o.csv_path = dir.path / "logs" / "run.csv";
+  rec = Recorder::open(o);
+  ASSERT_TRUE(rec) << rec.error().what();
+  EXPECT_TRUE(fs::is_directory(dir.path / "logs"));
+}
+
+TEST(Recorder, EndsEveryClosedRecordingWithAStopLine) {
+  TempDir dir;
+  RecorderOptions o;
+  o.csv_path = dir.path / "run.csv";
+  auto rec = Recorder::open(o);
+  ASSERT_TRUE(rec);
+  ASSERT_TRUE((*rec)->add(sample(0)));
+  ASSERT_TRUE((*rec)->mark("stop", "finished"));  // a stop line, then more rows: not the end
+  ASSERT_TRUE((*rec)->add(sample(1)));
+  ASSERT_TRUE((*rec)->close());
+  auto log = imucal::read_run_log(o.csv_path);
+  ASSERT_TRUE(log);
+  ASSERT_EQ(log->row_comments.size(), 2u);
+  EXPECT_EQ(log->row_comments.back().key, "stop");
+  EXPECT_EQ(log->row_comments.back().value, "closed");
+  EXPECT_EQ(log->recording_end, imucal::RecordingEnd::complete);
+}
+
+TEST(Recorder, ReducedTelemetryWritesItsRowRateAndIndexStep) {
+  TempDir dir;
+  RecorderOptions o;
+  o.csv_path = dir.path / "run.csv";
+  o.set_telemetry(TelemetryMode::reduced);
+  auto rec = Recorder::open(o);
+  ASSERT_TRUE(rec);
+  ASSERT_TRUE((*rec)->close());
+  auto log = imucal::read_run_log(o.csv_path);
+  ASSERT_TRUE(log);
+  EXPECT_EQ(log->meta("rate_hz"), "125");
+  EXPECT_EQ(log->meta("imu_index_step"), "2");
+  o.set_telemetry(TelemetryMode::full);
+  EXPECT_EQ(o.rate_hz, 250.0);
+  EXPECT_EQ(o.imu_index_step, 1);
+}
+
+TEST(Recorder, MatlabNamesMustBeRunnableIdentifiersThatShadowNothing) {
+  EXPECT_EQ(matlab_name_problem("out/gimbal_20240501_120000.m"), std::nullopt);
+  EXPECT_EQ(matlab_name_problem("calib_run_3.m"), std::nullopt);
+  EXPECT_EQ(matlab_name_problem("run.m"),
+            "\"run\" shadows the Matlab/Octave keyword or function of that name in its folder; use e.g. run_log.m");
+  for (const char* name : {"load.m", "plot.m", "disp.m", "sum.m", "end.m", "t.m", "IMU_Acc1.m"})
+    EXPECT_TRUE(matlab_name_problem(name)) << name;
+  EXPECT_EQ(matlab_name_problem("out/2024-05-01 run.m"),
+            "\"2024-05-01 run\" is not a Matlab identifier (a letter, then letters, digits or '_', at most 63), so "
+            "run('2024-05-01 run.m') cannot work; use e.g. out/gimbal_2024_05_01_run.m");
+  EXPECT_EQ(matlab_name_problem("run.txt"), "a Matlab/Octave script must end in .m, e.g. run_log.m");
+  EXPECT_TRUE(matlab_name_problem(std::string(64, 'a') + ".m"));
+  EXPECT_FALSE(matlab_name_problem(std::string(63, 'a') + ".m"));
+  // Every suggestion is itself accepted.
+  for (const char* name : {"run.m", "9lives.m", "a-b.m", "plot.m", "x.txt"}) {
+    const auto problem = matlab_name_problem(name);
+    ASSERT_TRUE(problem) << name;
+    const auto at = problem->rfind(' ');
+    EXPECT_EQ(matlab_name_problem(problem->substr(at + 1)), std::nullopt) << *problem;
+  }
 }
 
 TEST(Recorder, DatedNamesFollowTheSeed) {
@@ -154,7 +265,10 @@ TEST(Recorder, DatedNamesFollowTheSeed) {
   const auto p = dated_log_path("logs", ".csv", t);
   EXPECT_EQ(p.parent_path(), fs::path("logs"));
   EXPECT_EQ(p.extension(), ".csv");
-  EXPECT_EQ(p.stem().string().size(), std::string("1970-01-01_00-00-00").size());
+  // gimbal_YYYYmmdd_HHMMSS in local time: the seed's pattern, and a Matlab identifier for the .m beside it.
+  EXPECT_EQ(p.stem().string().size(), std::string("gimbal_19700101_000000").size());
+  EXPECT_TRUE(p.stem().string().starts_with("gimbal_19"));
+  EXPECT_EQ(matlab_name_problem(fs::path(p).replace_extension(".m")), std::nullopt);
   EXPECT_EQ(iso8601_utc(t), "1970-01-01T00:00:00Z");
 }
 

@@ -16,6 +16,7 @@
 
 #include <gimbal/clock.hpp>
 #include <gimbal/export.hpp>
+#include <gimbal/live_feed.hpp>
 #include <gimbal/servo_command.hpp>
 #include <gimbal/session.hpp>
 #include <gimbal/telemetry.hpp>
@@ -38,6 +39,18 @@ struct RecorderOptions {
   // Host time for the wall-time flush and the length of a gap (not owned; nullptr:
   // steady_clock()). Give the session's clock in tests on fake time.
   Clock* clock = nullptr;
+  // A recording is expensive: an existing CSV or Matlab file is refused unless this is set.
+  bool overwrite = false;
+  // Create the CSV's folder when it is missing (one level, for the default logs/
+  // folder); other missing folders are refused, naming the folder.
+  bool create_directory = false;
+  // Step of imu_data_index from row to row when every IMU sample is in the log:
+  // 1 in full telemetry, 2 in reduced (a row per second servo sample). Written as
+  // `imu_index_step` when not 1, so a reader does not count the skipped samples as lost.
+  int imu_index_step = 1;
+
+  // rate_hz and imu_index_step of the rows the gateway sends in this mode.
+  GIMBAL_EXPORT void set_telemetry(TelemetryMode mode);
 
   GIMBAL_EXPORT std::optional<std::string> validate() const;
 };
@@ -59,14 +72,32 @@ GIMBAL_EXPORT std::vector<std::string> recorder_columns();
 GIMBAL_EXPORT std::vector<double> to_row(const TelemetrySample& s, double t0_device_s, const ZeroOffsets& zero);
 // "2024-05-01T12:34:56Z" for a system-clock time.
 GIMBAL_EXPORT std::string iso8601_utc(std::chrono::system_clock::time_point t);
-// "logs/2024-05-01_12-34-56.csv"-style name in local time, as the seed named its files.
+// "logs/gimbal_20240501_123456.csv": local time, as the seed named its files.
 GIMBAL_EXPORT std::filesystem::path dated_log_path(const std::filesystem::path& dir, std::string_view extension,
                                                   std::chrono::system_clock::time_point t);
+
+// The `writer` metadata value of every log the Recorder writes ("libgimbal 0.1.0");
+// it starts with imucal::kRecorderWriterPrefix, which promises the final stop line.
+GIMBAL_EXPORT std::string recorder_writer();
+
+// Why `path` must not be the name of a Matlab/Octave export, with a suggestion; nullopt
+// when it may. The script is run as `run('NAME.m')`, which needs a `.m` file whose
+// stem is a valid identifier (a letter, then letters, digits, '_'; at most 63) that is
+// no keyword and shadows no function a lab script calls (run, load, plot, disp, sum,
+// ...: matlab_shadowed_names()) nor an array the script creates (t, IMU_Acc1, ...).
+GIMBAL_EXPORT std::optional<std::string> matlab_name_problem(const std::filesystem::path& path);
+GIMBAL_EXPORT const std::vector<std::string_view>& matlab_shadowed_names();
+
+// The checks open() makes before it creates anything, for a caller that wants them
+// before it moves the gimbal: the files exist (without overwrite), the folder is
+// missing (without create_directory), a bad Matlab name. Errc::invalid_data naming the path.
+GIMBAL_EXPORT Result<void> check_recording_paths(const RecorderOptions& options);
 
 // Not thread-safe, except that start()/stop() run add() on a thread of its own.
 class GIMBAL_EXPORT Recorder {
  public:
-  // Creates the file and writes the header (Errc::io_error naming the path).
+  // Checks the paths (check_recording_paths()), creates the file (O_EXCL unless
+  // overwrite) and writes the header (Errc::io_error naming the path).
   // Throws std::invalid_argument when options fail validate().
   static Result<std::unique_ptr<Recorder>> open(const RecorderOptions& options);
   ~Recorder();  // stop(), close(); never throws
@@ -75,7 +106,8 @@ class GIMBAL_EXPORT Recorder {
 
   Result<void> add(const TelemetrySample& s);
   Result<void> add(const std::vector<TelemetrySample>& samples);
-  // A `# key: value` line between rows (e.g. "stop: link lost").
+  // A `# key: value` line between rows (e.g. "stop: link lost"). close() ends the
+  // file with `# stop: closed` when the last line is not a stop line already.
   Result<void> mark(std::string_view key, std::string_view value);
   // The recording goes on after an interruption (a reconnect). The next row is
   // preceded by `# gap: t=A..B s (D s without data): REASON`, A the last row's t,
@@ -84,8 +116,9 @@ class GIMBAL_EXPORT Recorder {
   // from A by the host time that passed, so t stays monotonic.
   void begin_gap(std::string_view reason);
 
-  // Drains session.take_samples() every 20 ms on a thread until stop().
-  void start(Session& session);
+  // Drains session.take_samples() every 20 ms on a thread until stop(); with a
+  // feed, that thread also publishes every batch and the link health on it.
+  void start(Session& session, LiveFeed* feed = nullptr);
   // Joins the thread after a last drain; returns the thread's first error, if any.
   Result<void> stop();
 

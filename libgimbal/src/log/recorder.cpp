@@ -6,8 +6,15 @@
 #include <stdexcept>
 #include <thread>
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
 #include <fmt/format.h>
 #include <gimbal/recorder.hpp>
+#include <gimbal/version.hpp>
 
 namespace gimbal {
 
@@ -16,9 +23,18 @@ std::optional<std::string> RecorderOptions::validate() const {
   if (!(rate_hz > 0) || !std::isfinite(rate_hz)) return "rate_hz must be > 0";
   if (!(flush_interval_s > 0)) return "flush_interval_s must be > 0";
   if (!std::isfinite(zero.x_rad) || !std::isfinite(zero.y_rad)) return "zero offsets must be finite";
+  if (imu_index_step < 1) return "imu_index_step must be >= 1";
   for (const auto* s : {&device, &profile, &imu, &note, &created})
     if (s->find_first_of("\r\n") != std::string::npos) return "metadata values must not hold line breaks";
   return std::nullopt;
+}
+
+void RecorderOptions::set_telemetry(TelemetryMode mode) {
+  // Reduced telemetry: one row per second servo sample (docs/protocol.md), the IMU
+  // still sampled every tick.
+  const bool reduced = mode == TelemetryMode::reduced;
+  rate_hz = reduced ? 125.0 : 250.0;
+  imu_index_step = reduced ? 2 : 1;
 }
 
 std::string RecorderSummary::brief() const {
@@ -89,9 +105,109 @@ std::filesystem::path dated_log_path(const std::filesystem::path& dir, std::stri
   const std::time_t tt = std::chrono::system_clock::to_time_t(t);
   std::tm tm{};
   localtime_r(&tt, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%d_%H-%M-%S", &tm);
+  char buf[40];
+  std::strftime(buf, sizeof buf, "gimbal_%Y%m%d_%H%M%S", &tm);
   return dir / (std::string(buf) + std::string(extension));
+}
+
+std::string recorder_writer() { return fmt::format("{} {}", imucal::kRecorderWriterPrefix, version()); }
+
+const std::vector<std::string_view>& matlab_shadowed_names() {
+  // Keywords of both languages, the functions a lab script around the export is
+  // likely to call, and the arrays and helpers the script itself creates.
+  static const std::vector<std::string_view> kNames = {
+      // keywords
+      "break", "case", "catch", "classdef", "continue", "do", "else", "elseif", "end", "end_try_catch",
+      "end_unwind_protect", "endfor", "endfunction", "endif", "endparfor", "endswitch", "endwhile", "enumeration",
+      "events", "for", "function", "global", "if", "methods", "otherwise", "parfor", "persistent", "properties",
+      "return", "spmd", "switch", "try", "until", "unwind_protect", "unwind_protect_cleanup", "while",
+      // functions and constants
+      "abs", "ans", "axis", "cd", "ceil", "cell", "char", "clc", "clear", "clock", "close", "cos", "cumsum", "data",
+      "date", "demo", "diff", "dir", "disp", "double", "e", "edit", "eps", "error", "exist", "exit", "exp", "eye",
+      "false", "figure", "find", "fix", "floor", "format", "fprintf", "grid", "help", "hold", "i", "image", "Inf",
+      "inf", "input", "j", "legend", "length", "line", "load", "log", "ls", "max", "mean", "median", "min", "mod",
+      "mode", "NaN", "nan", "numel", "ones", "open", "path", "pause", "pi", "plot", "print", "printf", "prod",
+      "pwd", "quit", "rand", "randn", "rem", "round", "run", "save", "sin", "single", "size", "sort", "sprintf",
+      "sqrt", "sscanf", "std", "struct", "subplot", "sum", "tan", "test", "text", "tic", "title", "toc", "true",
+      "type", "var", "version", "what", "which", "who", "whos", "xlabel", "ylabel", "zeros",
+      // what the export script defines
+      "t", "x_control_mode", "x_w_ref", "x_angle_ref", "x_w_meas", "x_angle_meas", "x_current", "x_pwm",
+      "y_control_mode", "y_w_ref", "y_angle_ref", "y_w_meas", "y_angle_meas", "y_current", "y_pwm", "IMU_Acc1",
+      "IMU_Acc2", "IMU_Comp", "IMU_Gyr1", "IMU_Gyr2", "IMU_data_index", "IMU_L3G4200D_temp", "IMU_MPU6050_temp",
+      "IMU_SentDataSetNum", "IMU_abs_p_temp", "IMU_diff_p_temp", "IMU_abs_p", "IMU_diff_p", "gimbal_log_data_",
+      "gimbal_log_rows_", "gimbal_log_text_"};
+  return kNames;
+}
+
+namespace {
+bool is_matlab_identifier(std::string_view s) {
+  auto alpha = [](char c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z'); };
+  auto digit = [](char c) { return c >= '0' && c <= '9'; };
+  if (s.empty() || s.size() > 63 || !alpha(s.front())) return false;
+  return std::all_of(s.begin(), s.end(), [&](char c) { return alpha(c) || digit(c) || c == '_'; });
+}
+
+// A valid, unshadowed stem close to `stem`.
+std::string matlab_suggestion(std::string_view stem) {
+  std::string out;
+  for (char c : stem) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_';
+    out.push_back(ok ? c : '_');
+  }
+  if (out.empty() || !((out[0] >= 'a' && out[0] <= 'z') || (out[0] >= 'A' && out[0] <= 'Z'))) out = "gimbal_" + out;
+  const auto& names = matlab_shadowed_names();
+  if (std::find(names.begin(), names.end(), std::string_view(out)) != names.end()) out += "_log";
+  if (out.size() > 63) out.resize(63);
+  return out;
+}
+
+std::string folder_text(const std::filesystem::path& p) { return p.empty() ? std::string(".") : p.string(); }
+}  // namespace
+
+std::optional<std::string> matlab_name_problem(const std::filesystem::path& path) {
+  const std::string stem = path.stem().string();
+  const std::string dir = path.has_parent_path() ? (path.parent_path() / "").string() : std::string();
+  if (path.extension() != ".m")
+    return fmt::format("a Matlab/Octave script must end in .m, e.g. {}{}.m", dir, matlab_suggestion(stem));
+  const std::string better = fmt::format("{}{}.m", dir, matlab_suggestion(stem));
+  if (!is_matlab_identifier(stem))
+    return fmt::format("\"{}\" is not a Matlab identifier (a letter, then letters, digits or '_', at most 63), so "
+                       "run('{}') cannot work; use e.g. {}",
+                       stem, path.filename().string(), better);
+  const auto& names = matlab_shadowed_names();
+  if (std::find(names.begin(), names.end(), std::string_view(stem)) != names.end())
+    return fmt::format("\"{}\" shadows the Matlab/Octave {} of that name in its folder; use e.g. {}", stem,
+                       stem == "t" || stem.starts_with("x_") || stem.starts_with("y_") || stem.starts_with("IMU_") ||
+                               stem.starts_with("gimbal_log_")
+                           ? "array the script creates"
+                           : "keyword or function",
+                       better);
+  return std::nullopt;
+}
+
+Result<void> check_recording_paths(const RecorderOptions& o) {
+  auto check_file = [&](const std::filesystem::path& p, bool may_create_folder) -> Result<void> {
+    std::error_code ec;
+    if (!o.overwrite && std::filesystem::exists(std::filesystem::symlink_status(p, ec)))
+      return imucal::fail(Errc::invalid_data, "exists; a recording never replaces a file unless asked to (--force)",
+                          p.string());
+    const std::filesystem::path dir = p.parent_path();
+    if (!dir.empty() && !std::filesystem::is_directory(dir, ec) &&
+        !(may_create_folder &&
+          std::filesystem::is_directory(dir.has_parent_path() ? dir.parent_path() : std::filesystem::path("."), ec)))
+      return imucal::fail(Errc::invalid_data,
+                          fmt::format("the folder {} does not exist (only the default logs/ folder is created)",
+                                      folder_text(dir)),
+                          p.string());
+    return {};
+  };
+  if (auto r = check_file(o.csv_path, o.create_directory); !r) return r;
+  if (o.matlab_path) {
+    if (auto problem = matlab_name_problem(*o.matlab_path))
+      return imucal::fail(Errc::invalid_data, *problem, o.matlab_path->string());
+    if (auto r = check_file(*o.matlab_path, false); !r) return r;
+  }
+  return {};
 }
 
 struct Recorder::Impl {
@@ -109,6 +225,7 @@ struct Recorder::Impl {
   std::int64_t last_flush_wall_ns = 0;
   std::int64_t last_row_wall_ns = 0;
   bool unflushed = false;
+  bool last_is_stop = false;  // the last line written is `# stop:`
   std::optional<std::string> gap_reason;
 
   Result<void> flush() {
@@ -136,6 +253,7 @@ struct Recorder::Impl {
     last_row_wall_ns = now_wall_ns;
     const auto row = to_row(s, *t0, o.zero);
     if (auto r = writer.write_row(row); !r) return r;
+    last_is_stop = false;
     ++sum.rows;
     unflushed = true;
     sum.duration_s = row[0];
@@ -169,8 +287,11 @@ Result<std::unique_ptr<Recorder>> Recorder::open(const RecorderOptions& options)
   impl->o = options;
   impl->host = options.clock ? options.clock : &steady_clock();
   impl->last_flush_wall_ns = impl->last_row_wall_ns = impl->host->now_ns();
+  if (auto r = check_recording_paths(options); !r) return std::unexpected(r.error());
   std::vector<std::pair<std::string, std::string>> meta;
+  meta.emplace_back("writer", recorder_writer());
   meta.emplace_back("rate_hz", fmt::format("{:g}", options.rate_hz));
+  if (options.imu_index_step != 1) meta.emplace_back("imu_index_step", fmt::format("{}", options.imu_index_step));
   meta.emplace_back("created", options.created.empty() ? iso8601_utc(std::chrono::system_clock::now()) : options.created);
   if (!options.device.empty()) meta.emplace_back("device", options.device);
   if (!options.profile.empty()) meta.emplace_back("profile", options.profile);
@@ -182,9 +303,19 @@ Result<std::unique_ptr<Recorder>> Recorder::open(const RecorderOptions& options)
                         options.zero.x_rad * kRadToDeg, options.zero.y_rad * kRadToDeg);
   }
   if (!note.empty()) meta.emplace_back("note", note);
-  if (options.csv_path.has_parent_path()) {
+  if (options.create_directory && options.csv_path.has_parent_path()) {
     std::error_code ec;
-    std::filesystem::create_directories(options.csv_path.parent_path(), ec);
+    std::filesystem::create_directory(options.csv_path.parent_path(), ec);
+  }
+  if (!options.overwrite) {
+    // Claims the name: two recorders started at once cannot both take it.
+    const int fd = ::open(options.csv_path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+    if (fd < 0)
+      return imucal::fail(Errc::io_error,
+                          errno == EEXIST ? std::string("exists; a recording never replaces a file unless asked to (--force)")
+                                          : fmt::format("cannot create: {}", std::strerror(errno)),
+                          options.csv_path.string());
+    ::close(fd);
   }
   if (auto r = impl->writer.open(options.csv_path, meta, recorder_columns()); !r) return std::unexpected(r.error());
   impl->sum.csv_path = options.csv_path;
@@ -215,19 +346,26 @@ void Recorder::begin_gap(std::string_view reason) {
 Result<void> Recorder::mark(std::string_view key, std::string_view value) {
   std::lock_guard lock(impl_->m);
   if (impl_->closed) throw std::logic_error("Recorder::mark after close()");
-  return impl_->writer.write_comment(key, value);
+  auto r = impl_->writer.write_comment(key, value);
+  if (r) impl_->last_is_stop = key == "stop";
+  return r;
 }
 
-void Recorder::start(Session& session) {
+void Recorder::start(Session& session, LiveFeed* feed) {
   if (impl_->th.joinable()) throw std::logic_error("Recorder::start: already started");
   impl_->stop = false;
-  impl_->th = std::thread([this, &session] {
+  impl_->th = std::thread([this, &session, feed] {
     std::vector<TelemetrySample> batch;
     bool last = false;
     while (!last) {
       last = impl_->stop.load();
       batch.clear();
       session.take_samples(batch);
+      // The feed first: it never blocks, the file's fdatasync may.
+      if (feed) {
+        feed->publish(batch);
+        feed->publish_health_if_due(session);
+      }
       if (!batch.empty()) {
         auto r = add(batch);
         if (!r) {
@@ -257,16 +395,15 @@ Result<RecorderSummary> Recorder::close() {
   std::lock_guard lock(impl_->m);
   if (impl_->closed) return impl_->sum;
   impl_->closed = true;
+  // The final stop line tells a reader the recording was not cut short.
+  if (!impl_->last_is_stop)
+    if (auto r = impl_->writer.write_comment("stop", "closed"); !r) return std::unexpected(r.error());
   if (auto r = impl_->writer.close(); !r) return std::unexpected(r.error());
   if (impl_->o.matlab_path) {
     imucal::ReadLogOptions ro;
     ro.unwrap_angles = false;
     auto log = imucal::read_run_log(impl_->o.csv_path, ro);
     if (!log) return std::unexpected(log.error());
-    if (impl_->o.matlab_path->has_parent_path()) {
-      std::error_code ec;
-      std::filesystem::create_directories(impl_->o.matlab_path->parent_path(), ec);
-    }
     if (auto r = imucal::write_matlab(*impl_->o.matlab_path, *log); !r) return std::unexpected(r.error());
     impl_->sum.matlab_path = impl_->o.matlab_path;
   }
