@@ -59,6 +59,10 @@ if(GIMBALCAL_BUILD_TOOLS)
       # gimbal-ctl's streaming loop over the in-process gimbal and gimbal-sim's server thread.
       set_tests_properties(cli.${_n} PROPERTIES LABELS "system;threads")
     endif()
+    if(_n STREQUAL "gimbal_liveview")
+      # A minute of real time over PTYs (three runs at once, two attached readers).
+      set_tests_properties(cli.${_n} PROPERTIES LABELS "system;slow")
+    endif()
     if(_n STREQUAL "end_to_end")
       # A minute of real time over a PTY: not repeated under the sanitizers.
       set_tests_properties(cli.${_n} PROPERTIES LABELS "system;slow")

@@ -13,6 +13,7 @@
 #include <string>
 
 #include <gimbal/control.hpp>
+#include <gimbal/live_feed.hpp>
 #include <gimbal/profile.hpp>
 #include <gimbal/recorder.hpp>
 #include <gimbal/session.hpp>
@@ -100,6 +101,8 @@ struct RecordFlags {
   bool no_log = false;
   std::string matlab;    // --matlab FILE.m ("" with the flag: beside the CSV)
   bool matlab_given = false;
+  bool force = false;    // --force: replace existing files
+  bool no_live_feed = false;  // --no-live-feed: publish nothing for `monitor --attach`
   std::string note;
 };
 void add_record_flags(CLI::App& app, RecordFlags& f);
@@ -112,6 +115,11 @@ struct MotionJob {
   std::function<std::string(std::int64_t tick)> row_text;  // "row 3/12 (line 14)" for progress
   bool limit_is_time = false;       // reaching the source's end means the --time limit
 };
+
+// The live feed of a motion job on this connection (`monitor --attach` reads it);
+// nullptr, after a note on stderr, when it cannot be opened: the job runs without it.
+std::unique_ptr<gimbal::LiveFeed> open_live_feed(const Globals& g, const Settings& s, Connection& c,
+                                                 const MotionJob& job);
 
 // Connects, records, streams the job at 250 Hz, stops safely; prints the summary.
 // Returns the exit code (0, 1, kExitLinkLost, 128+N).

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
@@ -208,10 +209,13 @@ std::optional<Connection> open_connection(const Globals& g, const Settings& s) {
   }
   gimbal::SessionOptions so;
   so.link_lost_ms = static_cast<std::int64_t>(g.link_lost_ms);
-  if (g.telemetry == "auto")
-    so.telemetry = (uri->kind == DeviceKind::sim || uri->baud >= 500000) ? gimbal::TelemetryMode::full
-                                                                         : gimbal::TelemetryMode::reduced;
-  else if (g.telemetry == "keep")
+  if (g.telemetry == "auto" && uri->kind == DeviceKind::sim) {
+    so.telemetry = gimbal::TelemetryMode::full;
+  } else if (g.telemetry == "auto") {
+    // By the baud the gateway reports (a bare path names none; a URI's must be the gateway's).
+    so.telemetry = std::nullopt;
+    so.full_telemetry_min_baud = 500000;
+  } else if (g.telemetry == "keep")
     so.telemetry = std::nullopt;
   else
     so.telemetry = gimbal::parse_telemetry_mode(g.telemetry);
@@ -300,6 +304,15 @@ std::optional<Connection> open_connection(const Globals& g, const Settings& s) {
   }
   c.session_ = std::move(*session);
   const auto& gi = c.session_->gateway_info();
+  if (uri->kind != DeviceKind::sim && !uri->baud_given) {
+    if (gi.baud_bps > 0) {
+      c.description += fmt::format("@{}", gi.baud_bps);
+    } else {
+      info(g, fmt::format("{}: the gateway does not report its baud; kept its telemetry ({}); name the baud in the "
+                          "URI (e.g. {}@1000000) to choose",
+                          c.description, gimbal::to_string(c.session_->telemetry_mode()), s.device));
+    }
+  }
   debug(g, fmt::format("gateway firmware {}.{}.{}, protocol {}, {} baud, telemetry {}", gi.firmware_major,
                        gi.firmware_minor, gi.firmware_patch, gi.protocol_version, gi.baud_bps,
                        gimbal::to_string(c.session_->telemetry_mode())));
@@ -321,15 +334,19 @@ std::optional<Connection> open_receiving(const Globals& g, int& exit_code) {
 void add_record_flags(CLI::App& app, RecordFlags& f) {
   app.add_option_function<std::string>(
          "--log", [&f](const std::string& v) { f.log = v, f.log_given = true; },
-         "record to this CSV (docs/spec/log-format.md); without a value or without the flag: logs/DATE_TIME.csv")
+         "record to this CSV (docs/spec/log-format.md); without a value or without the flag: "
+         "logs/gimbal_YYYYmmdd_HHMMSS.csv (only the default logs/ folder is created)")
       ->expected(0, 1)
       ->type_name("FILE.csv");
   app.add_flag("--no-log", f.no_log, "do not record");
   app.add_option_function<std::string>(
          "--matlab", [&f](const std::string& v) { f.matlab = v, f.matlab_given = true; },
-         "also write a Matlab/Octave script of the run at the end (without a value: beside the CSV, .m)")
+         "also write a Matlab/Octave script of the run at the end (without a value: beside the CSV, .m); the name "
+         "must be a Matlab identifier that shadows no function (run.m, plot.m, ... are refused)")
       ->expected(0, 1)
       ->type_name("FILE.m");
+  app.add_flag("--force", f.force, "replace an existing log or Matlab file (refused otherwise)");
+  app.add_flag("--no-live-feed", f.no_live_feed, "do not publish the telemetry for `gimbal-ctl monitor --attach`");
   app.add_option("--note", f.note, "free text for the log's `note` metadata");
 }
 
@@ -374,31 +391,49 @@ std::string fault_summary(const LinkTotals& t, std::uint64_t reconnects) {
 }  // namespace
 
 int run_motion(const Globals& g, const Settings& s, const RecordFlags& rec, const MotionJob& job) {
+  // The recording's names are checked before anything moves.
+  std::optional<gimbal::RecorderOptions> ro;
+  const auto now = std::chrono::system_clock::now();
+  if (!rec.no_log) {
+    ro.emplace();
+    ro->csv_path = rec.log.empty() ? gimbal::dated_log_path(s.log_dir, ".csv", now) : fs::path(rec.log);
+    ro->create_directory = rec.log.empty() && s.log_dir == Settings{}.log_dir;
+    if (rec.matlab_given) ro->matlab_path = rec.matlab.empty() ? fs::path(ro->csv_path).replace_extension(".m") : fs::path(rec.matlab);
+    ro->overwrite = rec.force;
+    if (ro->matlab_path)
+      if (auto problem = gimbal::matlab_name_problem(*ro->matlab_path)) {
+        error(fmt::format("--matlab {}: {}", ro->matlab_path->string(), *problem));
+        return cli::kUsage;
+      }
+    if (auto ok = gimbal::check_recording_paths(*ro); !ok) {
+      error(ok.error().what());
+      return cli::kRuntimeFailure;
+    }
+  } else if (rec.matlab_given) {
+    error("--matlab needs a recording (drop --no-log)");
+    return cli::kUsage;
+  }
   auto conn = open_connection(g, s);
   if (!conn) return cli::kRuntimeFailure;
   if (const int sig = cli::pending_signal()) return 128 + sig;
 
+  // Declared before the recorder, whose drain thread publishes on it: destroyed after it.
+  const std::unique_ptr<gimbal::LiveFeed> feed = rec.no_live_feed ? nullptr : open_live_feed(g, s, *conn, job);
   std::unique_ptr<gimbal::Recorder> recorder;
-  if (!rec.no_log) {
-    gimbal::RecorderOptions ro;
-    const auto now = std::chrono::system_clock::now();
-    ro.csv_path = rec.log.empty() ? gimbal::dated_log_path(s.log_dir, ".csv", now) : fs::path(rec.log);
-    if (rec.matlab_given) ro.matlab_path = rec.matlab.empty() ? fs::path(ro.csv_path).replace_extension(".m") : fs::path(rec.matlab);
-    ro.device = conn->description;
-    ro.profile = job.profile_meta;
-    ro.imu = s.imu;
-    ro.note = rec.note;
-    ro.zero = s.zero;
-    ro.created = gimbal::iso8601_utc(now);
-    auto r = gimbal::Recorder::open(ro);
+  if (ro) {
+    ro->device = conn->description;
+    ro->profile = job.profile_meta;
+    ro->imu = s.imu;
+    ro->note = rec.note;
+    ro->zero = s.zero;
+    ro->created = gimbal::iso8601_utc(now);
+    ro->set_telemetry(conn->session().telemetry_mode());
+    auto r = gimbal::Recorder::open(*ro);
     if (!r) {
       error(r.error().what());
       return cli::kRuntimeFailure;
     }
     recorder = std::move(*r);
-  } else if (rec.matlab_given) {
-    error("--matlab needs a recording (drop --no-log)");
-    return cli::kUsage;
   }
 
   gimbal::ControlOptions co;
@@ -421,15 +456,29 @@ int run_motion(const Globals& g, const Settings& s, const RecordFlags& rec, cons
   for (;;) {
     gimbal::Session& session = conn->session();
     session.start_receiver();
-    if (recorder) recorder->start(session);
+    if (recorder) recorder->start(session, feed.get());
+    else if (feed) feed->start(session);
     gimbal::Controller controller(session, co);
+    // The tick latencies since the last progress line: its p99 says whether the loop keeps up now.
+    std::vector<std::int64_t> window;
+    window.reserve(static_cast<std::size_t>(progress_every));
     auto observer = [&](const gimbal::TickInfo& t, const gimbal::GimbalCommand&) {
       const std::int64_t tick = t.tick + tick_offset;
-      if (g.quiet || tick % progress_every != 0 || tick == 0) return;
+      if (g.quiet) return;
+      if (window.size() < static_cast<std::size_t>(progress_every)) window.push_back(t.latency_ns);
+      if (tick % progress_every != 0 || tick == 0) return;
       const std::string total = job.total_s > 0 ? fmt::format(" / {:6.1f}", job.total_s) : std::string();
       const std::string row = job.row_text ? " " + job.row_text(tick) : std::string();
-      std::cerr << fmt::format("{}[{:6.1f}{} s]{} | {}", tty ? "\r" : "", static_cast<double>(tick) / co.tick_rate_hz,
-                               total, row, link_text(session.health()))
+      double p99_ms = 0;
+      if (!window.empty()) {
+        const auto k = window.begin() + static_cast<std::ptrdiff_t>((window.size() - 1) * 99 / 100);
+        std::nth_element(window.begin(), k, window.end());
+        p99_ms = static_cast<double>(*k) * 1e-6;
+        window.clear();
+      }
+      std::cerr << fmt::format("{}[{:6.1f}{} s]{} | {} | tick p99 {:.3f} ms", tty ? "\r" : "",
+                               static_cast<double>(tick) / co.tick_rate_hz, total, row, link_text(session.health()),
+                               p99_ms)
                 << (tty ? "\x1b[K" : "\n") << std::flush;
     };
     const gimbal::CommandSource source = [&](const gimbal::TickInfo& t) {
@@ -448,6 +497,7 @@ int run_motion(const Globals& g, const Settings& s, const RecordFlags& rec, cons
     tick_offset += static_cast<std::int64_t>(run.timing.ticks);
     healths.push_back(session.health());
     gimbal::Result<void> stopped = recorder ? recorder->stop() : gimbal::Result<void>{};
+    if (!recorder && feed) feed->stop();
     if (!stopped) {
       error(stopped.error().what());
       code = cli::kRuntimeFailure;

@@ -204,6 +204,11 @@ imucal::Result<imucal::RunLog> read_gimbal_run(const std::string& path, imucal::
                         "no sensor columns in the header (expected e.g. gyr1_x, gyr1_y, gyr1_z or acc1_x, acc1_y, "
                         "acc1_z; log-format.md)",
                         path, report->header_line);
+  if (log && log->recording_end == imucal::RecordingEnd::interrupted)
+    fmt::print(stderr,
+               "imucal-fit: warning: {}: no final `# stop:` line: the recording was interrupted (killed or power "
+               "lost), its last rows may be missing\n",
+               path);
   return log;
 }
 
