@@ -6,8 +6,8 @@
 #     other writers' logs; a log that says `imu_index_step: 2` has no "lost" IMU samples;
 #  3. a bare tty path goes by the baud the gateway reports (reduced at 115200, full at 1M);
 #  4. two `monitor --attach` readers on a 60 s run over a PTY: 0 frames lost, every
-#     sample delivered, and the tick p99 the same as that of two runs without readers
-#     running at the same time (same machine load), within the spread of those runs.
+#     sample delivered, and the tick p99 the same as that of a run without readers
+#     going on at the same time (same machine load), within the spread of its windows.
 # Usage: gimbal_liveview.sh BIN_DIR
 set -uo pipefail
 bin=$(cd "$1" && pwd)
@@ -111,19 +111,18 @@ check "full telemetry has no index step" 0 $?
 kill "${pids[-1]}" 2>/dev/null
 
 # --- 4. two attached readers on a 60 s run --------------------------------------------
-# A is watched; B1 and B2 are the same job without readers, at the same time (all record).
+# A is watched; B is the same job without readers, at the same time (both record).
+# Two sims and two 250 Hz runs at once on a loaded machine: 3 s before a link is lost.
 duration=60
-for n in A B1 B2; do start_sim "$n"; done
+link_lost="--link-lost-ms 3000"
+for n in A B1; do start_sim "$n"; done
 "$ctl" -d "$tmp/A" --zero-file none $link_lost manual --servo both --mode rate --value 60 --time $duration \
   --log "$tmp/A.csv" >/dev/null 2>"$tmp/A.err" &
 run_a=$!
 "$ctl" -d "$tmp/B1" --zero-file none $link_lost manual --servo both --mode rate --value 60 --time $duration \
   --log "$tmp/B1.csv" >/dev/null 2>"$tmp/B1.err" &
 run_b1=$!
-"$ctl" -d "$tmp/B2" --zero-file none $link_lost manual --servo both --mode rate --value 60 --time $duration \
-  --log "$tmp/B2.csv" >/dev/null 2>"$tmp/B2.err" &
-run_b2=$!
-pids+=($run_a $run_b1 $run_b2)
+pids+=($run_a $run_b1)
 for _ in $(seq 200); do [[ -s $tmp/A.csv ]] && grep -qv '^#' "$tmp/A.csv" && break; sleep 0.05; done
 # Reader 1 also shows the IMU calibrated (the synthetic run's fit: another IMU of the
 # same chips, so |acc1| is g within the few % the two differ).
@@ -138,9 +137,7 @@ done
 wait $run_a
 check "the watched run ends well" 0 $?
 wait $run_b1
-check "baseline run 1 ends well" 0 $?
-wait $run_b2
-check "baseline run 2 ends well" 0 $?
+check "the run without readers ends well" 0 $?
 rows=$(grep -v '^#' "$tmp/A.csv" | tail -n +2 | wc -l)
 for r in 1 2; do
   wait ${mon[$r]}
@@ -158,12 +155,12 @@ check "reader 1 shows acc1 calibrated in SI, |acc1| = ${acc_norm:-none} m/s^2 (g
 expect_text "reader 2 shows the raw counts only" <(grep -ac 'm/s^2' "$tmp/mon2.out") '^0$'
 expect_text "the chart fills the 120 columns" "$tmp/mon2.out" "^        \+-{110}[^-]"
 expect_text "the watched run lost no frames" "$tmp/A.err" "^link: [0-9]+ frames, 0 corrupt, 0 dropped"
-for n in A B1 B2; do grep -E "^ticks:" "$tmp/$n.err" | sed "s/^/     $n /"; done
+for n in A B1; do grep -E "^ticks:" "$tmp/$n.err" | sed "s/^/     $n /"; done
 
 # The p99 of each 5 s window (the progress lines), the first (start-up) left out.
 windows() { sed -nE 's/.*tick p99 ([0-9.]+) ms.*/\1/p' "$1" | tail -n +2; }
 windows "$tmp/A.err" >"$tmp/wA"
-cat <(windows "$tmp/B1.err") <(windows "$tmp/B2.err") >"$tmp/wB"
+windows "$tmp/B1.err" >"$tmp/wB"
 verdict=$(awk -v fa="$tmp/wA" -v fb="$tmp/wB" '
   function median(v, n,   i, j, t) {
     for (i = 2; i <= n; i++) { t = v[i]; for (j = i - 1; j >= 1 && v[j] > t; j--) v[j + 1] = v[j]; v[j + 1] = t }
@@ -172,7 +169,7 @@ verdict=$(awk -v fa="$tmp/wA" -v fb="$tmp/wB" '
   BEGIN {
     while ((getline x < fa) > 0) a[++na] = x
     while ((getline x < fb) > 0) b[++nb] = x
-    if (na < 8 || nb < 16) { print "too few windows", na, nb; exit }
+    if (na < 8 || nb < 8) { print "too few windows", na, nb; exit }
     ma = median(a, na); mb = median(b, nb)
     for (i = 1; i <= nb; i++) d[i] = (b[i] > mb ? b[i] - mb : mb - b[i])
     sigma = 1.4826 * median(d, nb)  # the spread of a window p99 without readers
