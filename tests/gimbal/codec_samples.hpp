@@ -79,6 +79,9 @@ inline std::vector<Message> one_of_each() {
   r.acc2_lsb = {-10, 11, -12};
   r.comp_lsb = {13, -14, 15};
   v.emplace_back(r);
+  v.emplace_back(WatchdogConfig{300});
+  v.emplace_back(KeepAlive{0x2B});
+  v.emplace_back(WatchdogStatus{3'000'000'000u, 250, WatchdogState::tripped, 513, 1200});
   return v;
 }
 

@@ -45,6 +45,7 @@ class SteppingClock final : public Clock {
 struct FakeGatewayScript {
   int ignore_hellos = 0;                                // the first N hellos get no answer
   std::optional<AckStatus> link_config_answer = AckStatus::ok;  // nullopt: never acked
+  std::optional<AckStatus> watchdog_config_answer = AckStatus::ok;  // nullopt: never acked
   TelemetryMode telemetry = TelemetryMode::full;        // at power-up
   std::uint8_t protocol_version = kProtocolVersion;
   bool stream_before_hello = false;                     // telemetry only after the handshake
@@ -91,7 +92,10 @@ class FakeGateway {
     }
   }
 
-  int hellos = 0, link_configs = 0;
+  int hellos = 0, link_configs = 0, watchdog_configs = 0;
+  std::vector<KeepAlive> keep_alives;
+  std::vector<std::int64_t> keep_alive_times_ns;
+  std::optional<std::uint16_t> reference_timeout_ms;
   std::vector<Reference> references;
   std::vector<std::int64_t> reference_times_ns;
   std::uint64_t x_frames_skipped = 0;
@@ -124,6 +128,15 @@ class FakeGateway {
       if (!s_.link_config_answer) return;
       write(Ack{MessageType::link_config, f.seq, *s_.link_config_answer});
       if (*s_.link_config_answer == AckStatus::ok) mode_ = lc->telemetry;
+    } else if (const auto* wc = std::get_if<WatchdogConfig>(&*m)) {
+      ++watchdog_configs;
+      if (!s_.watchdog_config_answer) return;
+      write(Ack{MessageType::watchdog_config, f.seq, *s_.watchdog_config_answer});
+      if (*s_.watchdog_config_answer == AckStatus::ok && wc->reference_timeout_ms != kWatchdogQuery)
+        reference_timeout_ms = wc->reference_timeout_ms;
+    } else if (const auto* k = std::get_if<KeepAlive>(&*m)) {
+      keep_alives.push_back(*k);
+      keep_alive_times_ns.push_back(clock_.now_ns());
     } else if (const auto* r = std::get_if<Reference>(&*m)) {
       references.push_back(*r);
       reference_times_ns.push_back(clock_.now_ns());

@@ -49,6 +49,7 @@ class Bench {
  public:
   explicit Bench(VirtualGimbalOptions o) {
     o.clock = &clock_;
+    o.reference_timeout_ms = 0;  // one Reference per step of seconds: no watchdog here
     MemoryPipeOptions p;
     p.clock = &clock_;
     pipe_ = make_memory_pipe(p);

@@ -60,7 +60,7 @@ TEST(Session, RetriesHelloUntilAnswered) {
   EXPECT_EQ(rig.gateway->hellos, 3);
   // Two full timeouts went by before the third hello (read in 1 ms slices).
   EXPECT_GE(rig.clock.now_ns(), 100 * kMs);
-  EXPECT_LE(rig.clock.now_ns(), 101 * kMs);
+  EXPECT_LE(rig.clock.now_ns(), 103 * kMs);  // + the round trips of hello and the watchdog setting
 }
 
 TEST(Session, TimesOutAfterEveryAttempt) {

@@ -74,6 +74,9 @@ struct Host {
 struct Rig {
   explicit Rig(VirtualGimbalOptions o = {}, MemoryPipeOptions p = {}) {
     o.clock = &clock;
+    // These tests drive the plant with single References: the reference watchdog
+    // (watchdog_test.cpp) would stop it after 250 ms.
+    o.reference_timeout_ms = 0;
     p.clock = &clock;
     pipe = make_memory_pipe(p);
     gimbal = std::make_unique<VirtualGimbal>(std::move(o));
@@ -522,7 +525,9 @@ TEST(VirtualGimbalOptions, UnknownKeysAndBadValuesAreNamed) {
 TEST(VirtualGimbalPty, StreamsTenSecondsAt250HzWithZeroLostFrames) {
   auto pty = Pty::open();
   ASSERT_TRUE(pty) << pty.error().what();
-  VirtualGimbal gimbal(VirtualGimbalOptions{});
+  VirtualGimbalOptions vo;
+  vo.reference_timeout_ms = 0;  // one Reference for ten seconds
+  VirtualGimbal gimbal(vo);
   SerialOptions so;
   so.baud = 1'000'000;
   auto port = SerialPort::open((*pty)->slave_path(), so);
@@ -604,6 +609,7 @@ using namespace gimbal;
 std::vector<ServoTelemetry> run_rate_x(VirtualGimbalOptions o, double rate_deg_s, std::int64_t ns) {
   FakeClock clock;
   o.clock = &clock;
+  o.reference_timeout_ms = 0;  // one Reference for the whole run
   MemoryPipeOptions p;
   p.clock = &clock;
   auto pipe = make_memory_pipe(p);

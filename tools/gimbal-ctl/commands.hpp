@@ -5,12 +5,14 @@
 // that manual, run and chirp have in common.
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <filesystem>
 #include <atomic>
 #include <functional>
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <gimbal/control.hpp>
 #include <gimbal/profile.hpp>
@@ -24,6 +26,13 @@ inline constexpr int kExitLinkLost = 4;
 // Exit code when the device faulted (the gateway reset, a servo stopped answering)
 // and motion could no longer be trusted (after the servos were told to stop).
 inline constexpr int kExitDeviceFault = 5;
+// Exit code of `stop` when the servos still move afterwards, and of `status` when
+// they move while no controller sends references.
+inline constexpr int kExitMoving = 6;
+// A servo whose measured rate averages below this over the window is at rest
+// (docs/gimbal-ctl.md, "Safety model"): 30x the mean's noise (0.3 deg/s rms over
+// ~60 samples), far below any commanded motion.
+inline constexpr double kRestRateDegS = 1.0;
 
 struct Globals {
   std::string device;        // --device (empty: GIMBAL_DEVICE, then the config file)
@@ -38,6 +47,7 @@ struct Globals {
   double reconnect_timeout_s = 10.0;
   int max_reconnects = 10;
   int rt_priority = 20;      // --rt-priority: SCHED_FIFO for the 250 Hz loop (0: off)
+  int reference_timeout_ms = 250;  // --reference-timeout-ms: the gateway's watchdog (0: off)
   bool quiet = false;
   int verbose = 0;
 };
@@ -80,8 +90,26 @@ class Connection {
   std::unique_ptr<Sim> sim_;
 };
 
-// Prints what went wrong and returns nullopt on failure.
-std::optional<Connection> open_connection(const Globals& g, const Settings& s);
+// Prints what went wrong and returns nullopt on failure. A `watch_only`
+// connection (status, monitor) leaves the gateway's watchdog setting alone.
+std::optional<Connection> open_connection(const Globals& g, const Settings& s, bool watch_only = false);
+
+// Mean and largest |rate| per servo over some telemetry samples.
+struct AxisMotion {
+  double mean_rate_deg_s = 0.0;
+  double max_abs_rate_deg_s = 0.0;
+  std::size_t samples = 0;
+};
+struct MotionSeen {
+  AxisMotion x, y;
+  bool at_rest() const {
+    return x.samples > 0 && y.samples > 0 && std::abs(x.mean_rate_deg_s) < kRestRateDegS &&
+           std::abs(y.mean_rate_deg_s) < kRestRateDegS;
+  }
+};
+MotionSeen motion_of(const std::vector<gimbal::TelemetrySample>& samples);
+// "x +40.0 deg/s, y -140.0 deg/s"
+std::string rates_text(const MotionSeen& m);
 
 // How the watching commands (status, monitor) begin: resolve the settings (a device
 // is needed), open it and start its receiver. Prints what went wrong and returns
@@ -130,5 +158,6 @@ Command add_manual_command(CLI::App& parent, Globals& g);
 Command add_run_command(CLI::App& parent, Globals& g);
 Command add_chirp_command(CLI::App& parent, Globals& g);
 Command add_monitor_command(CLI::App& parent, Globals& g);
+Command add_stop_command(CLI::App& parent, Globals& g);
 
 }  // namespace gimbal_ctl

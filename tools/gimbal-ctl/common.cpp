@@ -149,9 +149,13 @@ Connection& Connection::operator=(Connection&&) noexcept = default;
 
 namespace {
 
-// One attempt at the stream of a serial-like device.
+// One attempt at the stream of a serial-like device: locked (flock + the UUCP
+// lock file; GIMBAL_LOCK_DIR moves the lock files out of /run/lock).
 gimbal::Result<std::unique_ptr<gimbal::ByteStream>> open_stream(const gimbal::DeviceUri& uri) {
-  auto st = gimbal::open_byte_stream(uri);
+  gimbal::DeviceOpenOptions o;
+  if (const char* dir = std::getenv("GIMBAL_LOCK_DIR"); dir) o.serial.lock_options.lock_dir = dir;
+  o.serial.on_notice = [](const std::string& text) { std::cerr << "gimbal-ctl: note: " << text << "\n"; };
+  auto st = gimbal::open_byte_stream(uri, o);
   if (!st) return std::unexpected(st.error());
   return std::move(*st);
 }
@@ -199,7 +203,7 @@ gimbal::Result<void> Connection::reconnect(bool after_device_fault, double timeo
   return std::unexpected(last);
 }
 
-std::optional<Connection> open_connection(const Globals& g, const Settings& s) {
+std::optional<Connection> open_connection(const Globals& g, const Settings& s, bool watch_only) {
   using gimbal::DeviceKind;
   auto uri = gimbal::parse_device_uri(s.device);
   if (!uri) {
@@ -208,6 +212,8 @@ std::optional<Connection> open_connection(const Globals& g, const Settings& s) {
   }
   gimbal::SessionOptions so;
   so.link_lost_ms = static_cast<std::int64_t>(g.link_lost_ms);
+  if (watch_only) so.reference_timeout_ms = std::nullopt;
+  else so.reference_timeout_ms = static_cast<std::uint16_t>(g.reference_timeout_ms);
   if (g.telemetry == "auto")
     so.telemetry = (uri->kind == DeviceKind::sim || uri->baud >= 500000) ? gimbal::TelemetryMode::full
                                                                          : gimbal::TelemetryMode::reduced;
@@ -309,13 +315,32 @@ std::optional<Connection> open_connection(const Globals& g, const Settings& s) {
 std::optional<Connection> open_receiving(const Globals& g, int& exit_code) {
   const auto s = resolve_settings(g, true, exit_code);
   if (!s) return std::nullopt;
-  auto conn = open_connection(g, *s);
+  auto conn = open_connection(g, *s, true);
   if (!conn) {
     exit_code = cli::kRuntimeFailure;
     return std::nullopt;
   }
   conn->session().start_receiver();
   return conn;
+}
+
+MotionSeen motion_of(const std::vector<gimbal::TelemetrySample>& samples) {
+  MotionSeen m;
+  for (const auto& t : samples)
+    for (auto [axis, sv] : {std::pair{&m.x, &t.x}, std::pair{&m.y, &t.y}}) {
+      if (!sv->valid || !std::isfinite(sv->rate_meas_rad_s)) continue;
+      const double r = sv->rate_meas_rad_s * gimbal::kRadToDeg;
+      axis->mean_rate_deg_s += r;
+      axis->max_abs_rate_deg_s = std::max(axis->max_abs_rate_deg_s, std::abs(r));
+      ++axis->samples;
+    }
+  for (auto* axis : {&m.x, &m.y})
+    if (axis->samples) axis->mean_rate_deg_s /= static_cast<double>(axis->samples);
+  return m;
+}
+
+std::string rates_text(const MotionSeen& m) {
+  return fmt::format("x {:+.1f} deg/s, y {:+.1f} deg/s", m.x.mean_rate_deg_s, m.y.mean_rate_deg_s);
 }
 
 void add_record_flags(CLI::App& app, RecordFlags& f) {

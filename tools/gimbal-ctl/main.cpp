@@ -46,21 +46,27 @@ int main(int argc, char** argv) {
   app.add_option("--rt-priority", g.rt_priority,
                  "SCHED_FIFO priority of the 250 Hz loop, best effort (needs CAP_SYS_NICE or an rtprio limit); 0: off")
       ->check(CLI::Range(0, 99));
+  app.add_option("--reference-timeout-ms", g.reference_timeout_ms,
+                 "the gateway's watchdog, set at connect by commands that move the servos: no reference or "
+                 "keep-alive for this long stops them (rate 0, then hold); 0 turns it off (unsafe)")
+      ->check(CLI::Range(0, 0) | CLI::Range(20, 10000));
   app.add_flag("-q,--quiet", g.quiet, "no progress or diagnostics on stderr");
   app.add_flag("-v,--verbose", g.verbose, "more diagnostics on stderr");
   app.footer(cli::exit_codes_help(false, true) +
              "  4  the link was lost (no telemetry for --link-lost-ms, or the device hung up), after a stop was sent\n"
              "  5  the device faulted (the gateway reset, or a servo stopped answering), after a stop was sent\n"
+             "  6  stop: the servos still move afterwards; status: they move and no controller sends references\n"
              "\nExamples:\n"
              "  gimbal-ctl list\n"
              "  gimbal-ctl --device sim status\n"
              "  gimbal-ctl -d serial:/dev/ttyUSB0@1000000 run examples/profiles/calibration.txt --log run.csv\n"
-             "  gimbal-ctl -d ftdi:A50285BI monitor\n");
+             "  gimbal-ctl -d ftdi:A50285BI monitor\n"
+             "  gimbal-ctl -d /dev/ttyUSB0@1000000 stop\n");
 
   std::vector<Command> commands = {
       add_list_command(app, g),   add_status_command(app, g), add_send_command(app, g),
       add_zero_command(app, g),   add_manual_command(app, g), add_run_command(app, g),
-      add_chirp_command(app, g),  add_monitor_command(app, g),
+      add_chirp_command(app, g),  add_monitor_command(app, g), add_stop_command(app, g),
   };
   if (const int rc = cli::parse(app, argc, argv); rc >= 0) return rc;
   cli::install_signal_flag();

@@ -26,7 +26,9 @@ Command add_status_command(CLI::App& parent, Globals& g) {
   app->add_option("--format", format, "text or json")->check(CLI::IsMember({"text", "json"}));
   app->footer(
       "Exits 0 when telemetry flows, 4 when the link is down, 5 on a device fault (gateway reset, silent servo),\n"
-      "1 when the device cannot be opened or does not answer.\n"
+      "6 when the servos move and no controller sends references (a WARNING line says so; `gimbal-ctl stop`\n"
+      "stops them), 1 when the device cannot be opened or does not answer. It commands nothing and leaves the\n"
+      "gateway's watchdog setting alone.\n"
       "\nExamples:\n  gimbal-ctl -d sim status\n  gimbal-ctl -d /dev/ttyUSB0@1000000 status --format json\n");
   return {app, [&g]() -> int {
             int code = 0;
@@ -34,9 +36,34 @@ Command add_status_command(CLI::App& parent, Globals& g) {
             if (!conn) return code;
             auto& session = conn->session();
             const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(duration_s);
-            while (std::chrono::steady_clock::now() < until && !cli::pending_signal())
+            std::vector<gimbal::TelemetrySample> samples;
+            while (std::chrono::steady_clock::now() < until && !cli::pending_signal()) {
               std::this_thread::sleep_for(std::chrono::milliseconds(20));
+              session.take_samples(samples);
+            }
             const auto h = session.health();
+            const MotionSeen motion = motion_of(samples);
+            const bool moving = !samples.empty() && !motion.at_rest();
+            // This program holds the device lock, so no other gimbal-ctl can be driving; a
+            // watchdog armed by fresh contact would mean another program sends references.
+            const auto& wd = h.watchdog;
+            const bool controlled = wd && wd->state == gimbal::WatchdogState::armed && wd->reference_timeout_ms > 0 &&
+                                    wd->since_contact_ms <= wd->reference_timeout_ms;
+            const bool unattended = moving && !controlled;
+            std::string motion_line;
+            if (unattended)
+              motion_line = fmt::format(
+                  "WARNING: the servos move ({}) and no controller sends references{}; `gimbal-ctl stop` stops them",
+                  rates_text(motion),
+                  !wd ? " (the gateway does not report a watchdog)"
+                      : wd->state == gimbal::WatchdogState::off
+                            ? " (the gateway's watchdog is off)"
+                            : fmt::format(" (watchdog {}, last reference {})", gimbal::to_string(wd->state),
+                                          wd->since_contact_ms == 0xFFFF ? std::string("never")
+                                                                          : fmt::format("{:.3f} s ago",
+                                                                                        wd->since_contact_ms * 1e-3)));
+            else if (moving)
+              motion_line = fmt::format("note: the servos move ({}) under references of another program", rates_text(motion));
             const auto latest = session.latest();
             const auto& gi = session.gateway_info();
             if (format == "json") {
@@ -62,6 +89,15 @@ Command add_status_command(CLI::App& parent, Globals& g) {
                              {"gateway_resets", h.faults.gateway_resets},
                              {"servo_silences", h.faults.servo_silences}};
               if (h.device_fault) j["device_fault"] = h.device_fault->message;
+              j["moving"] = moving;
+              j["unattended_motion"] = unattended;
+              j["mean_rate_deg_s"] = {{"x", motion.x.mean_rate_deg_s}, {"y", motion.y.mean_rate_deg_s}};
+              if (wd)
+                j["watchdog"] = {{"state", std::string(gimbal::to_string(wd->state))},
+                                 {"reference_timeout_ms", wd->reference_timeout_ms},
+                                 {"trips", wd->trips},
+                                 {"since_contact_ms", wd->since_contact_ms == 0xFFFF ? nlohmann::ordered_json()
+                                                                                      : nlohmann::ordered_json(wd->since_contact_ms)}};
               if (latest) {
                 for (auto [name, sv] : {std::pair{"servo_x", &latest->x}, std::pair{"servo_y", &latest->y}})
                   j[name] = {{"mode", std::string(gimbal::to_string(sv->mode))},
@@ -104,10 +140,22 @@ Command add_status_command(CLI::App& parent, Globals& g) {
                 std::cout << fmt::format("gateway     uart rx corrupt {}, tx dropped {}, CAN lost x/y/imu {}/{}/{}\n",
                                          h.gateway->uart_rx_corrupt, h.gateway->uart_tx_dropped, h.gateway->can_lost_x,
                                          h.gateway->can_lost_y, h.gateway->can_lost_imu);
+              if (wd)
+                std::cout << fmt::format("watchdog    {}, {} ms, {} trips, last reference {}\n",
+                                         gimbal::to_string(wd->state), wd->reference_timeout_ms, wd->trips,
+                                         wd->since_contact_ms == 0xFFFF
+                                             ? std::string("never")
+                                             : fmt::format("{:.3f} s ago{}", wd->since_contact_ms * 1e-3,
+                                                           wd->since_contact_ms == 0xFFFE ? " or more" : ""));
+              else
+                std::cout << "watchdog    not reported by the gateway\n";
             }
+            // Said on stderr too (even with -q): a spinning gimbal nobody controls.
+            if (!motion_line.empty()) std::cerr << "gimbal-ctl: " << motion_line << "\n";
             if (const int sig = cli::pending_signal()) return 128 + sig;
             if (!h.up) return kExitLinkLost;
-            return h.device_fault ? kExitDeviceFault : cli::kOk;
+            if (h.device_fault) return kExitDeviceFault;
+            return unattended ? kExitMoving : cli::kOk;
           }};
 }
 

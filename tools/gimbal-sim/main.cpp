@@ -4,8 +4,10 @@
 #include <fmt/format.h>
 
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -68,7 +70,8 @@ int main(int argc, char** argv) {
       "gimbal-sim: the virtual gimbal (gateway, two servos, IMU) served on a pseudo-terminal.\n"
       "Prints the device path on stdout (one line), then serves until SIGINT/SIGTERM or --duration-s."};
   app.set_version_flag("--version", std::string("gimbal-sim ") + GIMBALCAL_VERSION);
-  std::string config, truth_out, lut_x, lut_y, link, telemetry, faults;
+  std::string config, truth_out, lut_x, lut_y, link, telemetry, faults, trace_out;
+  std::optional<std::uint32_t> reference_timeout_ms;
   std::optional<std::uint32_t> baud;
   std::optional<std::uint64_t> seed;
   std::optional<double> encoder_error_deg, time_offset_ms;
@@ -97,6 +100,13 @@ int main(int argc, char** argv) {
                  "start). An unplug closes the PTY; with an outage a new PTY comes up after it, its path is printed "
                  "on stdout and --link points at it")
       ->type_name("SPEC");
+  app.add_option("--reference-timeout-ms", reference_timeout_ms,
+                 "The gateway's reference watchdog at power-up (default 250; 0: off); a host's WatchdogConfig "
+                 "changes it")
+      ->check(CLI::Range(0u, 0u) | CLI::Range(20u, 10000u));
+  app.add_option("--trace-out", trace_out,
+                 "Write the true shaft motion and the watchdog state here while serving (CSV, every 5 ms of wall "
+                 "time, flushed per line): what the gimbal does, not what the telemetry reports");
   app.add_flag("--print-config", print_config, "Print the effective config as JSON on stdout and exit");
   app.add_flag("-q,--quiet", quiet, "No statistics on stderr at the end");
   app.footer(
@@ -129,6 +139,7 @@ int main(int argc, char** argv) {
     o.servo_y.encoder.noise_rms_rad = keep_noise_y;
   }
   if (time_offset_ms) o.imu_time_offset_s = *time_offset_ms * 1e-3;
+  if (reference_timeout_ms) o.reference_timeout_ms = *reference_timeout_ms;
   for (auto [path, servo] : {std::pair{&lut_x, &o.servo_x}, std::pair{&lut_y, &o.servo_y}}) {
     if (path->empty()) continue;
     auto lut = load_lut(*path);
@@ -185,6 +196,32 @@ int main(int argc, char** argv) {
     served_link = std::move(injector);
   }
 
+  std::FILE* trace = nullptr;
+  if (!trace_out.empty()) {
+    trace = std::fopen(trace_out.c_str(), "w");
+    if (!trace) {
+      fmt::print(stderr, "gimbal-sim: {}: cannot write: {}\n", trace_out, std::strerror(errno));
+      return cli::kRuntimeFailure;
+    }
+    std::setvbuf(trace, nullptr, _IOLBF, 0);
+    fmt::print(trace,
+               "# gimbal-sim trace: true shaft motion (deg, deg/s) at the gateway time t (s); last_contact_s: "
+               "the last Reference or accepted KeepAlive (-1: none)\n"
+               "t_s,x_angle_deg,x_rate_deg_s,y_angle_deg,y_rate_deg_s,references,last_contact_s,watchdog,"
+               "watchdog_trips\n");
+  }
+  double traced_t = -1.0;
+  const auto trace_row = [&] {
+    if (!trace) return;
+    const gimbal::VirtualGimbalMotion m = gimbal.motion();
+    if (m.t_s <= traced_t) return;
+    traced_t = m.t_s;
+    constexpr double kDeg = 180.0 / 3.14159265358979323846;
+    fmt::print(trace, "{:.3f},{:.4f},{:.4f},{:.4f},{:.4f},{},{:.3f},{},{}\n", m.t_s, m.x_angle_rad * kDeg,
+               m.x_rate_rad_s * kDeg, m.y_angle_rad * kDeg, m.y_rate_rad_s * kDeg, m.references_received,
+               m.last_contact_s, gimbal::to_string(m.watchdog), m.watchdog_trips);
+  };
+
   imucal::Result<void> served{};
   std::atomic<bool> done{false};
   std::thread server([&] {
@@ -192,9 +229,14 @@ int main(int argc, char** argv) {
                             : gimbal.serve(*served_link);
     done = true;
   });
-  while (!done.load() && cli::pending_signal() == 0) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  while (!done.load() && cli::pending_signal() == 0) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(trace ? 5 : 20));
+    trace_row();
+  }
   gimbal.stop();
   server.join();
+  trace_row();
+  if (trace) std::fclose(trace);
   if (!link.empty()) {
     std::error_code ec;
     std::filesystem::remove(link, ec);

@@ -47,6 +47,14 @@ enum class TelemetryMode : std::uint8_t {
 
 enum class ControllerLoop : std::uint8_t { angle = 0, rate = 1 };
 
+// The gateway's reference watchdog (docs/protocol.md, "Reference watchdog").
+enum class WatchdogState : std::uint8_t {
+  off = 0,      // timeout 0: nothing is watched
+  idle = 1,     // no control session since power-up, or none started since the last trip
+  armed = 2,    // references (or keep-alives of their session) arrive within the timeout
+  tripped = 3,  // none came for the timeout: the servos were stopped (rate 0) and hold
+};
+
 enum class AckStatus : std::uint8_t {
   ok = 0,
   bad_length = 1,   // payload length does not match the type
@@ -60,6 +68,8 @@ enum class AckStatus : std::uint8_t {
 enum class MessageType : std::uint8_t {
   hello = 0x01,
   link_config = 0x02,
+  watchdog_config = 0x03,
+  keep_alive = 0x04,
   reference = 0x10,
   controller_params = 0x11,
   imu_calibration_chunk = 0x12,
@@ -68,6 +78,7 @@ enum class MessageType : std::uint8_t {
   gateway_info = 0x81,
   ack = 0x82,
   gateway_status = 0x83,
+  watchdog_status = 0x84,
   servo_x_telemetry = 0x90,
   servo_y_telemetry = 0x91,
   imu_data = 0x92,
@@ -79,12 +90,14 @@ GIMBAL_EXPORT std::string_view to_string(ControlMode v) noexcept;
 GIMBAL_EXPORT std::string_view to_string(TelemetryMode v) noexcept;
 GIMBAL_EXPORT std::string_view to_string(ControllerLoop v) noexcept;
 GIMBAL_EXPORT std::string_view to_string(AckStatus v) noexcept;
+GIMBAL_EXPORT std::string_view to_string(WatchdogState v) noexcept;
 GIMBAL_EXPORT std::string_view to_string(MessageType v) noexcept;
 GIMBAL_EXPORT std::optional<ServoId> parse_servo_id(std::string_view s) noexcept;
 GIMBAL_EXPORT std::optional<ControlMode> parse_control_mode(std::string_view s) noexcept;
 GIMBAL_EXPORT std::optional<TelemetryMode> parse_telemetry_mode(std::string_view s) noexcept;
 GIMBAL_EXPORT std::optional<ControllerLoop> parse_controller_loop(std::string_view s) noexcept;
 GIMBAL_EXPORT std::optional<AckStatus> parse_ack_status(std::string_view s) noexcept;
+GIMBAL_EXPORT std::optional<WatchdogState> parse_watchdog_state(std::string_view s) noexcept;
 GIMBAL_EXPORT std::optional<MessageType> parse_message_type(std::string_view s) noexcept;
 
 // Wire byte → enum; nullopt for values this version does not define.
@@ -144,6 +157,30 @@ struct LinkConfig {
   std::uint32_t baud_bps = 115200;
   TelemetryMode telemetry = TelemetryMode::reduced;
   friend bool operator==(const LinkConfig&, const LinkConfig&) = default;
+};
+
+// Sets the gateway's reference watchdog (or, with kWatchdogQuery, only asks for
+// its state); sent by the host at connect, answered by Ack and then a WatchdogStatus. When no Reference (nor a KeepAlive of the same
+// control session) arrives for `reference_timeout_ms` while the servos are driven,
+// the gateway commands rate 0, then hold. 0 turns the watchdog off. The gateway
+// acks bad_value outside 0 or kMinReferenceTimeoutMs…kMaxReferenceTimeoutMs.
+inline constexpr std::uint16_t kDefaultReferenceTimeoutMs = 250;
+inline constexpr std::uint16_t kMinReferenceTimeoutMs = 20;
+inline constexpr std::uint16_t kMaxReferenceTimeoutMs = 10000;
+// As reference_timeout_ms: change nothing, only report (Ack, then WatchdogStatus).
+inline constexpr std::uint16_t kWatchdogQuery = 0xFFFF;
+struct WatchdogConfig {
+  std::uint16_t reference_timeout_ms = kDefaultReferenceTimeoutMs;
+  friend bool operator==(const WatchdogConfig&, const WatchdogConfig&) = default;
+};
+
+// "The controller of this session is alive": re-arms the watchdog like a Reference
+// when `config_counter` is the one of the gateway's current control session, and is
+// ignored otherwise (a new host cannot keep a dead controller's motion going). It
+// never restarts tripped servos: only a Reference does. Not answered.
+struct KeepAlive {
+  std::uint8_t config_counter = 0;
+  friend bool operator==(const KeepAlive&, const KeepAlive&) = default;
 };
 
 // Sent every control tick. `config_counter` is the seed's config pulse made robust:
@@ -252,6 +289,19 @@ struct GatewayStatus {
   friend bool operator==(const GatewayStatus&, const GatewayStatus&) = default;
 };
 
+// The watchdog's state: after the Ack of every WatchdogConfig, at once when it
+// trips, and when a Reference re-arms it after a trip. Not periodic.
+struct WatchdogStatus {
+  std::uint32_t t_gateway_us = 0;
+  std::uint16_t reference_timeout_ms = 0;  // in force; 0: off
+  WatchdogState state = WatchdogState::idle;
+  std::uint16_t trips = 0;                 // since power-up, wrapping
+  // Gateway time since the last Reference or accepted KeepAlive, saturated;
+  // 0xFFFF: none since power-up.
+  std::uint16_t since_contact_ms = 0xFFFF;
+  friend bool operator==(const WatchdogStatus&, const WatchdogStatus&) = default;
+};
+
 // One servo sample as forwarded up: type servo_x_telemetry or servo_y_telemetry.
 struct ServoTelemetry {
   ServoId servo = ServoId::x;  // not in the payload: selects the type byte
@@ -292,7 +342,7 @@ struct ReducedSample {
 
 using Message = std::variant<Hello, LinkConfig, Reference, ControllerParams, ImuCalibrationChunk,
                              ImuCalibrationCommit, SquareWaveTest, GatewayInfo, Ack, GatewayStatus,
-                             ServoTelemetry, ImuData, ReducedSample>;
+                             ServoTelemetry, ImuData, ReducedSample, WatchdogConfig, KeepAlive, WatchdogStatus>;
 
 // The type byte a message is sent with.
 GIMBAL_EXPORT MessageType message_type(const Message& m) noexcept;
@@ -306,6 +356,8 @@ constexpr std::optional<std::size_t> payload_size(MessageType t) noexcept {
   switch (t) {
     case MessageType::hello: return 0;
     case MessageType::link_config: return 5;
+    case MessageType::watchdog_config: return 2;
+    case MessageType::keep_alive: return 1;
     case MessageType::reference: return 11;
     case MessageType::controller_params: return 16;
     case MessageType::imu_calibration_chunk: return 5 + kMaxCalibrationChunkBytes;
@@ -314,6 +366,7 @@ constexpr std::optional<std::size_t> payload_size(MessageType t) noexcept {
     case MessageType::gateway_info: return 13;
     case MessageType::ack: return 3;
     case MessageType::gateway_status: return 22;
+    case MessageType::watchdog_status: return 11;
     case MessageType::servo_x_telemetry:
     case MessageType::servo_y_telemetry: return 21;
     case MessageType::imu_data: return 58;

@@ -1,14 +1,17 @@
 #pragma once
 // A tty opened raw 8N1 (termios: cfmakeraw, CLOCAL|CREAD, VMIN=VTIME=0,
-// O_NOCTTY|O_NONBLOCK, TIOCEXCL), flushed after configuring. This is the data
-// path for USB-serial gateways (ftdi_sio / cdc_acm) and for PTYs.
+// O_NOCTTY|O_NONBLOCK, TIOCEXCL), locked (<gimbal/device_lock.hpp>: flock and the
+// UUCP lock file, which hold for root too), flushed after configuring. This is
+// the data path for USB-serial gateways (ftdi_sio / cdc_acm) and for PTYs.
 
+#include <functional>
 #include <memory>
 #include <optional>
 #include <span>
 #include <string>
 
 #include <gimbal/byte_stream.hpp>
+#include <gimbal/device_lock.hpp>
 #include <gimbal/export.hpp>
 
 namespace gimbal {
@@ -20,6 +23,14 @@ struct SerialOptions {
   // Best effort: ASYNC_LOW_LATENCY via TIOCSSERIAL (FTDI: latency timer 16 ms → 1 ms).
   // Fails quietly with ENOTTY on a PTY.
   bool low_latency = true;
+  // flock + /run/lock/LCK..NAME (device_lock.hpp); a second program is refused
+  // with Errc::busy naming the holder. false: no lock (a program that shares the
+  // device on purpose).
+  bool lock = true;
+  DeviceLockOptions lock_options;
+  // Diagnostics of the open (a stale lock file removed; the lock folder not
+  // writable, said once per process). Default: silent.
+  std::function<void(const std::string&)> on_notice;
 
   // Empty when valid; else what is wrong.
   GIMBAL_EXPORT std::optional<std::string> validate() const;
@@ -30,8 +41,9 @@ struct SerialOptions {
 class GIMBAL_EXPORT SerialPort final : public ByteStream {
  public:
   // Errors: io_error (open/termios failed; errno text, path in Error::file),
-  // unsupported (baud has no Bxxxx constant), std::invalid_argument when
-  // options fail validate().
+  // busy (another program holds the device; the message names its PID and
+  // command), unsupported (baud has no Bxxxx constant), std::invalid_argument
+  // when options fail validate().
   static Result<std::unique_ptr<SerialPort>> open(const std::string& path, const SerialOptions& options = {});
 
   // The standard Linux rates (B50 … B4000000), ascending; 115200, 500000, 1000000 included.

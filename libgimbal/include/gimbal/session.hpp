@@ -33,6 +33,16 @@ struct SessionOptions {
   std::int64_t request_timeout_ms = 100;  // per attempt
   int retries = 2;                        // further attempts after the first
   std::int64_t link_lost_ms = 100;        // no telemetry for this long: link lost
+  // The gateway's reference watchdog, set by a WatchdogConfig in connect():
+  // the servos stop (rate 0, then hold) when no Reference or KeepAlive of this
+  // session's controller came for this long. 0 turns it off; nullopt leaves the
+  // gateway's setting alone and only asks for its state (what status and monitor
+  // do: they command nothing; a gateway without a watchdog is no error then).
+  std::optional<std::uint16_t> reference_timeout_ms = kDefaultReferenceTimeoutMs;
+  // Once this session sent a Reference and while no Controller::run() streams,
+  // a KeepAlive goes out when nothing was sent for this long, so the last command
+  // stays in force while the host lives. Must be below reference_timeout_ms / 2.
+  std::int64_t keep_alive_ms = 50;
   std::size_t max_queued_samples = 1 << 16;  // older samples are dropped (counted) past this
   TelemetryAssemblerOptions assembler;
 
@@ -45,6 +55,7 @@ struct SessionFaults {
   std::uint64_t telemetry_timeouts = 0;  // no telemetry for link_lost_ms
   std::uint64_t gateway_resets = 0;      // the gateway clock jumped back (state lost)
   std::uint64_t servo_silences = 0;      // a servo's frames stopped while the rest flowed
+  std::uint64_t watchdog_trips = 0;      // the gateway reported a trip after this session drove the servos
 };
 
 enum class DeviceFaultKind { gateway_reset, servo_silent };
@@ -68,6 +79,8 @@ struct LinkHealth {
   std::uint64_t samples_discarded = 0;  // queue overflow (nobody took them)
   std::uint64_t unknown_frames = 0;     // CRC-valid frames that did not decode
   std::optional<GatewayStatus> gateway;  // the last 1 Hz status
+  std::optional<WatchdogStatus> watchdog;  // the last watchdog report (connect, trips)
+  std::uint64_t keep_alives_sent = 0;
   SessionFaults faults;
   std::optional<DeviceFault> device_fault;  // the first one, while it lasts
 };
@@ -92,6 +105,13 @@ class GIMBAL_EXPORT Session {
 
   // Fire and forget (references, every tick). Errc::link_lost / timeout from the stream.
   Result<void> send(const Message& m, std::int64_t deadline_ns);
+  // The reference timeout this session set at connect (0: none set, or off).
+  std::uint16_t reference_timeout_ms() const noexcept;
+
+  // While true (Controller::run sets it), no KeepAlive is sent: a controller that
+  // stalls must let the gateway's watchdog trip. Any thread.
+  void set_streaming(bool on) noexcept;
+
   // Sends and waits for the Ack of this frame, retrying on timeout. Errc::device_nack
   // (with the status) when the gateway refuses, Errc::timeout after all attempts.
   Result<void> request(const Message& m);

@@ -114,8 +114,10 @@ struct VirtualGimbalOptions {
   TelemetryMode telemetry = TelemetryMode::full;
   std::uint16_t tx_buffer_bytes = 512;  // gateway TX ring; a frame that does not fit is dropped
   std::uint16_t rx_buffer_bytes = 256;  // reported in GatewayInfo
-  // No Reference for this long after a start → servos hold (rate 0); 0 disables.
-  std::uint32_t reference_timeout_ms = 0;
+  // The reference watchdog at power-up (docs/protocol.md): no Reference (nor a
+  // KeepAlive of its session) for this long while driven → rate 0, then hold the
+  // angle. 0 disables, else 20…10000; a host's WatchdogConfig changes it.
+  std::uint32_t reference_timeout_ms = kDefaultReferenceTimeoutMs;
 
   std::uint64_t seed = 1;  // noise streams (and the default truth via defaults())
   Clock* clock = nullptr;  // not owned, must outlive the gimbal; nullptr: steady_clock()
@@ -156,8 +158,23 @@ struct VirtualGimbalStats {
   std::uint64_t late_ticks = 0;                // ticks run more than one tick behind their deadline
   std::uint64_t gateway_resets = 0;            // injected resets played (schedule_faults)
   std::uint64_t servos_silenced = 0;           // injected silent servos
+  std::uint64_t watchdog_trips = 0;            // reference watchdog trips (rate 0, then hold)
+  std::uint64_t keep_alives_accepted = 0;      // KeepAlives that re-armed the watchdog
+  std::uint64_t keep_alives_ignored = 0;       // KeepAlives of another (or no) control session
   std::uint32_t baud_bps = 0;                  // in use
   TelemetryMode telemetry = TelemetryMode::full;
+};
+
+// The true state of the virtual gimbal at its last device tick: what the shafts do,
+// not what the telemetry says. For tests and traces (gimbal-sim --trace-out).
+struct VirtualGimbalMotion {
+  double t_s = 0.0;  // gateway time of the tick
+  double x_angle_rad = 0.0, x_rate_rad_s = 0.0;  // servo X (outer) shaft
+  double y_angle_rad = 0.0, y_rate_rad_s = 0.0;  // servo Y (inner) shaft
+  std::uint64_t references_received = 0;
+  double last_contact_s = -1.0;  // gateway time of the last Reference or accepted KeepAlive; −1: none
+  WatchdogState watchdog = WatchdogState::idle;
+  std::uint64_t watchdog_trips = 0;
 };
 
 // Thread safety: start()/stop()/stats()/truth()/imu_calibration_blob() may be called
@@ -192,6 +209,7 @@ class GIMBAL_EXPORT VirtualGimbal {
   // noise_sigma (per sensor) and field_base_uT (top level).
   imucal::Calibration truth() const;
   VirtualGimbalStats stats() const;
+  VirtualGimbalMotion motion() const;  // any thread
   // Device faults of `plan` (reset, silent; link faults are the FaultInjectingStream's)
   // at their gateway times; replaces a plan given before. Any thread.
   void schedule_faults(const FaultPlan& plan);

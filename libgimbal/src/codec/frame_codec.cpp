@@ -36,7 +36,8 @@ constexpr std::array<std::uint8_t, 256> make_length_table() {
   std::array<std::uint8_t, 256> t{};
   for (unsigned b = 0; b < 256; ++b) {
     t[b] = 0xFF;  // any length
-    for (auto type : {MessageType::hello, MessageType::link_config, MessageType::reference,
+    for (auto type : {MessageType::hello, MessageType::link_config, MessageType::watchdog_config,
+                      MessageType::keep_alive, MessageType::watchdog_status, MessageType::reference,
                       MessageType::controller_params, MessageType::imu_calibration_commit,
                       MessageType::square_wave_test, MessageType::gateway_info, MessageType::ack,
                       MessageType::gateway_status, MessageType::servo_x_telemetry,
@@ -128,6 +129,15 @@ struct PayloadWriter {
     w.u16(m.can_lost_y);
     w.u16(m.can_lost_imu);
   }
+  void operator()(const WatchdogConfig& m) const { w.u16(m.reference_timeout_ms); }
+  void operator()(const KeepAlive& m) const { w.u8(m.config_counter); }
+  void operator()(const WatchdogStatus& m) const {
+    w.u32(m.t_gateway_us);
+    w.u16(m.reference_timeout_ms);
+    w.u8(static_cast<std::uint8_t>(m.state));
+    w.u16(m.trips);
+    w.u16(m.since_contact_ms);
+  }
   void operator()(const ServoTelemetry& m) const {
     w.u32(m.t_gateway_us);
     detail::write_servo_state(w, m.state);
@@ -170,6 +180,27 @@ imucal::Result<Message> decode_known(MessageType t, LeReader& r) {
       const std::uint8_t mode = r.u8();
       if (mode > 2) return bad_value(t, "unknown telemetry mode");
       m.telemetry = static_cast<TelemetryMode>(mode);
+      return m;
+    }
+    case MessageType::watchdog_config: {
+      WatchdogConfig m;
+      m.reference_timeout_ms = r.u16();
+      return m;
+    }
+    case MessageType::keep_alive: {
+      KeepAlive m;
+      m.config_counter = r.u8();
+      return m;
+    }
+    case MessageType::watchdog_status: {
+      WatchdogStatus m;
+      m.t_gateway_us = r.u32();
+      m.reference_timeout_ms = r.u16();
+      const std::uint8_t state = r.u8();
+      if (state > 3) return bad_value(t, "unknown watchdog state");
+      m.state = static_cast<WatchdogState>(state);
+      m.trips = r.u16();
+      m.since_contact_ms = r.u16();
       return m;
     }
     case MessageType::reference: {

@@ -40,9 +40,17 @@ constexpr std::array<std::pair<AckStatus, std::string_view>, 5> kAckStatuses{{
     {AckStatus::unsupported, "unsupported"},
     {AckStatus::busy, "busy"},
 }};
-constexpr std::array<std::pair<MessageType, std::string_view>, 14> kMessageTypes{{
+constexpr std::array<std::pair<WatchdogState, std::string_view>, 4> kWatchdogStates{{
+    {WatchdogState::off, "off"},
+    {WatchdogState::idle, "idle"},
+    {WatchdogState::armed, "armed"},
+    {WatchdogState::tripped, "tripped"},
+}};
+constexpr std::array<std::pair<MessageType, std::string_view>, 17> kMessageTypes{{
     {MessageType::hello, "hello"},
     {MessageType::link_config, "link_config"},
+    {MessageType::watchdog_config, "watchdog_config"},
+    {MessageType::keep_alive, "keep_alive"},
     {MessageType::reference, "reference"},
     {MessageType::controller_params, "controller_params"},
     {MessageType::imu_calibration_chunk, "imu_calibration_chunk"},
@@ -51,6 +59,7 @@ constexpr std::array<std::pair<MessageType, std::string_view>, 14> kMessageTypes
     {MessageType::gateway_info, "gateway_info"},
     {MessageType::ack, "ack"},
     {MessageType::gateway_status, "gateway_status"},
+    {MessageType::watchdog_status, "watchdog_status"},
     {MessageType::servo_x_telemetry, "servo_x_telemetry"},
     {MessageType::servo_y_telemetry, "servo_y_telemetry"},
     {MessageType::imu_data, "imu_data"},
@@ -65,6 +74,10 @@ std::string_view to_string(TelemetryMode v) noexcept { return name_of(kTelemetry
 std::string_view to_string(ControllerLoop v) noexcept { return name_of(kLoops, v); }
 std::string_view to_string(AckStatus v) noexcept { return name_of(kAckStatuses, v); }
 std::string_view to_string(MessageType v) noexcept { return name_of(kMessageTypes, v); }
+std::string_view to_string(WatchdogState v) noexcept { return name_of(kWatchdogStates, v); }
+std::optional<WatchdogState> parse_watchdog_state(std::string_view s) noexcept {
+  return value_of(kWatchdogStates, s);
+}
 
 std::optional<ServoId> parse_servo_id(std::string_view s) noexcept { return value_of(kServoIds, s); }
 std::optional<ControlMode> parse_control_mode(std::string_view s) noexcept { return value_of(kControlModes, s); }
@@ -104,6 +117,9 @@ MessageType message_type(const Message& m) noexcept {
     }
     MessageType operator()(const ImuData&) const noexcept { return MessageType::imu_data; }
     MessageType operator()(const ReducedSample&) const noexcept { return MessageType::reduced_sample; }
+    MessageType operator()(const WatchdogConfig&) const noexcept { return MessageType::watchdog_config; }
+    MessageType operator()(const KeepAlive&) const noexcept { return MessageType::keep_alive; }
+    MessageType operator()(const WatchdogStatus&) const noexcept { return MessageType::watchdog_status; }
   };
   return std::visit(Visitor{}, m);
 }

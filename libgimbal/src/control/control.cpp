@@ -143,11 +143,18 @@ Result<void> Controller::send(const GimbalCommand& c) { return send_checked(c); 
 RunSummary Controller::run(const CommandSource& source, const std::atomic<int>* cancel, const TickObserver& observer) {
   Clock& clock = session_.clock();
   RunSummary out;
+  // No keep-alives while this loop owns the references: if it stalls, the gateway's watchdog must trip.
+  struct Streaming {
+    Session& s;
+    explicit Streaming(Session& session) : s(session) { s.set_streaming(true); }
+    ~Streaming() { s.set_streaming(false); }
+  } streaming{session_};
   const RealtimeScope rt(o_.realtime_priority);
   out.realtime = rt.active();
   JitterStats jitter;
   const double period_ns = 1e9 / o_.tick_rate_hz;
   const std::int64_t t0 = clock.now_ns();
+  std::int64_t last_sent_ns = -1;
   for (std::int64_t k = 0;; ++k) {
     const std::int64_t deadline = t0 + std::llround(static_cast<double>(k) * period_ns);
     session_.wait_until(deadline);
@@ -155,6 +162,18 @@ RunSummary Controller::run(const CommandSource& source, const std::atomic<int>* 
     if (cancel && cancel->load() != 0) {
       out.reason = StopReason::cancelled;
       out.message = fmt::format("signal {}", cancel->load());
+      break;
+    }
+    // A stall longer than the gateway's watchdog (a suspend, SIGSTOP, starvation):
+    // the gateway has stopped the servos; resuming the motion now would start the
+    // gimbal again without anyone having asked for it.
+    if (const std::int64_t wd_ns = std::int64_t{session_.reference_timeout_ms()} * 1'000'000;
+        wd_ns > 0 && last_sent_ns >= 0 && clock.now_ns() - last_sent_ns > wd_ns) {
+      out.reason = StopReason::device_fault;
+      out.message = fmt::format(
+          "this program stalled for {:.0f} ms, longer than the gateway's {} ms watchdog, which stopped the servos "
+          "(a suspend, a stop signal, no CPU)",
+          static_cast<double>(clock.now_ns() - last_sent_ns) * 1e-6, session_.reference_timeout_ms());
       break;
     }
     if (auto link = session_.check_link(); !link) {
@@ -179,6 +198,7 @@ RunSummary Controller::run(const CommandSource& source, const std::atomic<int>* 
       break;
     }
     jitter.add(latency, o_.late_threshold_ns);
+    last_sent_ns = clock.now_ns();
     if (auto r = send_checked(*cmd); !r) {
       ++out.timing.send_failures;
       if (r.error().code == Errc::link_lost) {

@@ -25,6 +25,13 @@ std::optional<std::string> SessionOptions::validate() const {
   if (retries < 0) return "retries must be >= 0";
   if (link_lost_ms <= 0) return "link_lost_ms must be > 0";
   if (max_queued_samples == 0) return "max_queued_samples must be > 0";
+  if (reference_timeout_ms && *reference_timeout_ms != 0 &&
+      (*reference_timeout_ms < kMinReferenceTimeoutMs || *reference_timeout_ms > kMaxReferenceTimeoutMs))
+    return fmt::format("reference_timeout_ms must be 0 (off) or {}…{}", kMinReferenceTimeoutMs,
+                       kMaxReferenceTimeoutMs);
+  if (keep_alive_ms <= 0) return "keep_alive_ms must be > 0";
+  if (reference_timeout_ms && *reference_timeout_ms != 0 && keep_alive_ms * 2 >= *reference_timeout_ms)
+    return "keep_alive_ms must be below reference_timeout_ms / 2";
   return std::nullopt;
 }
 
@@ -46,8 +53,14 @@ struct Session::Impl {
   Clock& clock;
   TelemetryAssembler assembler;
 
-  std::mutex write_mutex;
+  std::mutex write_mutex;  // encoder and the stream's write: one frame at a time
   FrameEncoder encoder;
+  // Keep-alive bookkeeping (guarded by write_mutex).
+  std::int64_t last_tx_ns = 0;
+  std::optional<std::uint8_t> reference_counter;  // of the last Reference sent
+  std::atomic<bool> streaming{false};
+  std::atomic<bool> sent_reference{false};
+  std::atomic<std::uint64_t> keep_alives{0};
 
   mutable std::mutex m;
   std::condition_variable cv;
@@ -58,6 +71,7 @@ struct Session::Impl {
   TelemetryMode mode = TelemetryMode::reduced;
   std::deque<Ack> acks;
   std::optional<GatewayStatus> gw_status;
+  std::optional<WatchdogStatus> wd_status;
   std::int64_t last_telemetry_ns = 0;
   std::array<std::int64_t, 2> last_servo_ns{};
   std::optional<std::uint32_t> last_t_us;  // raw gateway clock of the last telemetry
@@ -155,6 +169,13 @@ struct Session::Impl {
           } else if constexpr (std::is_same_v<T, Ack>) {
             acks.push_back(v);
             if (acks.size() > kRecentAcks) acks.pop_front();
+          } else if constexpr (std::is_same_v<T, WatchdogStatus>) {
+            if (reset_fault) return;
+            // A trip after this session drove the servos: it stalled past the timeout.
+            const bool new_trip = v.state == WatchdogState::tripped &&
+                                  (!wd_status || wd_status->state != WatchdogState::tripped || wd_status->trips != v.trips);
+            if (new_trip && sent_reference.load()) ++faults.watchdog_trips;
+            wd_status = v;
           } else if constexpr (std::is_same_v<T, GatewayStatus>) {
             if (!clock_went_back(v.t_gateway_us) && !reset_fault) gw_status = v;
           } else if constexpr (std::is_same_v<T, ServoTelemetry> || std::is_same_v<T, ImuData> ||
@@ -199,6 +220,7 @@ struct Session::Impl {
       const std::int64_t until = slice ? std::min(deadline_ns, start_ns + kNsPerMs) : deadline_ns;
       auto got = stream->read(buf, until);
       const std::int64_t now_ns = clock.now_ns();
+      keep_alive(now_ns);
       std::unique_lock lock(m);
       if (!got) {
         if (!lost) {
@@ -258,15 +280,34 @@ struct Session::Impl {
     }
   }
 
-  Result<void> send(const Message& msg, std::int64_t deadline_ns, std::uint8_t* seq_out = nullptr) {
+  // Called with write_mutex held.
+  Result<void> write_locked(const Message& msg, std::int64_t deadline_ns, std::uint8_t* seq_out) {
     FrameBuffer frame{};
-    std::size_t n = 0;
+    if (seq_out) *seq_out = encoder.next_seq(message_type(msg));
+    const std::size_t n = encoder.encode(msg, frame);
+    if (const auto* ref = std::get_if<Reference>(&msg)) {
+      reference_counter = ref->config_counter;
+      sent_reference = true;
+    }
+    last_tx_ns = clock.now_ns();
+    return stream->write(std::span<const std::uint8_t>(frame.data(), n), deadline_ns);
+  }
+
+  // From the reading thread: a KeepAlive when this session's controller is idle.
+  // Never waits for a writer (whoever holds the lock is sending anyway).
+  void keep_alive(std::int64_t now_ns) {
+    if (streaming.load() || !o.reference_timeout_ms || *o.reference_timeout_ms == 0) return;
+    std::unique_lock lock(write_mutex, std::try_to_lock);
+    if (!lock.owns_lock() || !reference_counter || now_ns - last_tx_ns < o.keep_alive_ms * kNsPerMs) return;
+    if (write_locked(KeepAlive{*reference_counter}, now_ns + o.keep_alive_ms * kNsPerMs, nullptr)) ++keep_alives;
+  }
+
+  Result<void> send(const Message& msg, std::int64_t deadline_ns, std::uint8_t* seq_out = nullptr) {
+    Result<void> r;
     {
       std::lock_guard lock(write_mutex);
-      if (seq_out) *seq_out = encoder.next_seq(message_type(msg));
-      n = encoder.encode(msg, frame);
+      r = write_locked(msg, deadline_ns, seq_out);
     }
-    auto r = stream->write(std::span<const std::uint8_t>(frame.data(), n), deadline_ns);
     if (!r && r.error().code == Errc::link_lost) {
       std::lock_guard lock(m);
       if (!lost) {
@@ -318,6 +359,18 @@ Result<std::unique_ptr<Session>> Session::connect(std::unique_ptr<ByteStream> st
       return std::unexpected(r.error());
     session->impl_->mode = *options.telemetry;
   }
+  // Drivers set the watchdog and need it; watchers only ask and take any answer.
+  const bool drives = options.reference_timeout_ms.has_value();
+  auto wd = session->request(WatchdogConfig{options.reference_timeout_ms.value_or(kWatchdogQuery)});
+  if (!wd && drives) {
+    if (wd.error().code == Errc::device_nack && wd.error().message.find("unsupported") != std::string::npos)
+      return imucal::fail(Errc::unsupported,
+                          "the gateway has no reference watchdog (it refused watchdog_config as unsupported): "
+                          "nothing would stop the servos if this program died; a reference timeout of 0 "
+                          "connects without it");
+    return std::unexpected(wd.error());
+  }
+  if (!wd && wd.error().code == Errc::link_lost) return std::unexpected(wd.error());
   {
     std::lock_guard lock(session->impl_->m);
     session->impl_->last_telemetry_ns = session->impl_->clock.now_ns();
@@ -332,6 +385,11 @@ Clock& Session::clock() const noexcept { return impl_->clock; }
 ByteStream& Session::stream() noexcept { return *impl_->stream; }
 
 Result<void> Session::send(const Message& m, std::int64_t deadline_ns) { return impl_->send(m, deadline_ns); }
+
+void Session::set_streaming(bool on) noexcept { impl_->streaming = on; }
+std::uint16_t Session::reference_timeout_ms() const noexcept {
+  return impl_->o.reference_timeout_ms.value_or(0);
+}
 
 Result<void> Session::request(const Message& msg) {
   Impl& s = *impl_;
@@ -411,6 +469,8 @@ LinkHealth Session::health() const {
   h.samples_discarded = s.discarded;
   h.unknown_frames = s.unknown;
   h.gateway = s.gw_status;
+  h.watchdog = s.wd_status;
+  h.keep_alives_sent = s.keep_alives.load();
   h.device_fault = s.device_fault(now_ns);
   h.faults = s.faults;
   if (s.snapshots.size() >= 2) {

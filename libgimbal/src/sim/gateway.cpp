@@ -21,6 +21,14 @@ Overloaded(F...) -> Overloaded<F...>;
 constexpr std::uint64_t kStatusEveryTicks = 250;  // 1 Hz
 constexpr std::uint64_t kSlowEveryTicks = 50;     // 5 Hz full frames in reduced mode
 constexpr std::size_t kReplyReserveBytes = 32;    // an Ack (11 B) or GatewayInfo (21 B)
+// After a watchdog trip: a rate ramp to 0 this long (600 deg/s at 1500 deg/s² takes
+// 0.4 s, the 360 deg/s of the default limits 0.24 s), then an angle hold where the shaft is.
+constexpr std::int64_t kWatchdogBrakeNs = 300'000'000;
+constexpr double kWatchdogDecelMdegS2 = 1'500'000.0;  // 1500 deg/s², below the servos' current limit
+
+bool valid_reference_timeout(std::uint16_t ms) {
+  return ms == 0 || (ms >= kMinReferenceTimeoutMs && ms <= kMaxReferenceTimeoutMs);
+}
 
 std::array<std::uint8_t, 3> firmware_version() {
   std::array<std::uint8_t, 3> v{};
@@ -55,6 +63,7 @@ Gateway::Gateway(const VirtualGimbalOptions& o)
       servos_{ServoModel(o.servo_x, o.seed * 2 + 101), ServoModel(o.servo_y, o.seed * 2 + 202)},
       imu_(o),
       lookahead_ns_(imu_.max_lead_ns()),
+      watchdog_timeout_ms_(static_cast<std::uint16_t>(o.reference_timeout_ms)),
       baud_(o.baud_bps),
       telemetry_(o.telemetry) {}
 
@@ -103,6 +112,24 @@ void Gateway::handle(const FrameView& f) {
             pending_link_ = m;  // switches once the ack (and everything before it) is out
           },
           [&](const Reference& m) { handle_reference(m, f.seq); },
+          [&](const WatchdogConfig& m) {
+            const bool query = m.reference_timeout_ms == kWatchdogQuery;
+            if (!query && !valid_reference_timeout(m.reference_timeout_ms))
+              return reply_ack(*type, f.seq, AckStatus::bad_value);
+            // A new host's setting cannot extend a dead controller's motion: the
+            // timer keeps counting from the last contact.
+            if (!query) watchdog_timeout_ms_ = m.reference_timeout_ms;
+            reply_ack(*type, f.seq, AckStatus::ok);
+            queue(watchdog_status(now_ns_));
+          },
+          [&](const KeepAlive& m) {
+            if (have_counter_ && !watchdog_hold_ && m.config_counter == config_counter_) {
+              last_contact_ns_ = now_ns_;
+              ++stats_.keep_alives_accepted;
+            } else {
+              ++stats_.keep_alives_ignored;
+            }
+          },
           [&](const ControllerParams& m) {
             if (m.output_limit_permille > 1000) return reply_ack(*type, f.seq, AckStatus::bad_value);
             params_[static_cast<std::size_t>(m.servo)][static_cast<std::size_t>(m.loop)] = m;
@@ -146,7 +173,9 @@ void Gateway::handle_reference(const Reference& r, std::uint8_t seq) {
     reply_ack(MessageType::reference, seq, AckStatus::bad_value);
     return;
   }
-  last_reference_ns_ = now_ns_;
+  last_contact_ns_ = now_ns_;
+  ever_contact_ = true;
+  const bool rearm = watchdog_hold_;
   if (!have_counter_ || r.config_counter != config_counter_ || watchdog_hold_) {
     // The config pulse: write the stored controller parameters, then start.
     have_counter_ = true;
@@ -163,6 +192,52 @@ void Gateway::handle_reference(const Reference& r, std::uint8_t seq) {
     }
   }
   references_ = {r.x, r.y};
+  if (rearm) queue(watchdog_status(now_ns_));
+}
+
+WatchdogStatus Gateway::watchdog_status(std::int64_t t_ns) const {
+  WatchdogStatus w;
+  w.t_gateway_us = t_us(t_ns);
+  w.reference_timeout_ms = watchdog_timeout_ms_;
+  w.trips = watchdog_trips_;
+  if (ever_contact_)
+    w.since_contact_ms =
+        static_cast<std::uint16_t>(std::clamp<std::int64_t>((t_ns - last_contact_ns_) / 1'000'000, 0, 0xFFFE));
+  if (watchdog_timeout_ms_ == 0) w.state = WatchdogState::off;
+  else if (watchdog_hold_) w.state = WatchdogState::tripped;
+  else if (have_counter_) w.state = WatchdogState::armed;
+  else w.state = WatchdogState::idle;
+  return w;
+}
+
+void Gateway::watch_references(std::int64_t t) {
+  if (watchdog_hold_) {
+    const std::int64_t since = t - watchdog_trip_ns_;
+    for (std::size_t i = 0; i < 2; ++i) {
+      if (references_[i].mode == ControlMode::none) continue;
+      if (since < kWatchdogBrakeNs) {
+        // A ramp to 0 at kWatchdogDecel, not a step: a step makes the rate loop overshoot.
+        const double r0 = watchdog_rate0_mdeg_s_[i];
+        const double left = std::max(0.0, std::abs(r0) - kWatchdogDecelMdegS2 * static_cast<double>(since) * 1e-9);
+        references_[i] = ServoReference{ControlMode::rate, static_cast<std::int32_t>(std::lround(std::copysign(left, r0)))};
+      } else {
+        // Then hold the angle the encoder reads (the host's safe stop, done here).
+        references_[i] = ServoReference{
+            ControlMode::angle,
+            static_cast<std::int32_t>(std::lround(last_position_ticks_[i] * (360000.0 / 4096.0))) % 360000};
+      }
+    }
+    return;
+  }
+  if (watchdog_timeout_ms_ == 0 || !have_counter_ || square_wave_) return;
+  if (t - last_contact_ns_ <= std::int64_t{watchdog_timeout_ms_} * 1'000'000) return;
+  watchdog_hold_ = true;
+  watchdog_trip_ns_ = t;
+  ++watchdog_trips_;
+  ++stats_.watchdog_trips;
+  for (std::size_t i = 0; i < 2; ++i) watchdog_rate0_mdeg_s_[i] = last_rate_mdeg_s_[i];
+  watch_references(t);
+  queue(watchdog_status(t), t);
 }
 
 void Gateway::can_to_servo(ServoId s, const CanFrame& f) {
@@ -268,6 +343,9 @@ void Gateway::reset(std::int64_t t_ns) {
   config_counter_ = 0;
   restarts_ = 0;
   watchdog_hold_ = false;
+  watchdog_timeout_ms_ = static_cast<std::uint16_t>(o_.reference_timeout_ms);
+  ever_contact_ = false;
+  watchdog_trips_ = 0;
   references_ = {};
   params_ = {};
   square_wave_.reset();
@@ -295,11 +373,7 @@ void Gateway::tick() {
   const std::int64_t t = next_tick_ns_;
   play_faults(t);
 
-  if (o_.reference_timeout_ms > 0 && have_counter_ && !watchdog_hold_ && !square_wave_ &&
-      t - last_reference_ns_ > std::int64_t{o_.reference_timeout_ms} * 1'000'000) {
-    watchdog_hold_ = true;
-    for (ServoId s : {ServoId::x, ServoId::y}) can_to_servo(s, encode_servo_command(s, ServoCommand::hold));
-  }
+  watch_references(t);
   for (ServoId s : {ServoId::x, ServoId::y}) {
     const auto i = static_cast<std::size_t>(s);
     const ServoReference r = square_wave_value(s, t).value_or(references_[i]);
@@ -314,7 +388,11 @@ void Gateway::tick() {
     if (silent_[i]) continue;  // the node's frames never reach the gateway
     for (auto& c : frames) {
       c.t_ns = t;
-      if (auto a = servo_asm_[i].push(c)) servo_tm[i] = ServoTelemetry{s, t_us(a->t_first_ns), a->record};
+      if (auto a = servo_asm_[i].push(c)) {
+        servo_tm[i] = ServoTelemetry{s, t_us(a->t_first_ns), a->record};
+        last_position_ticks_[i] = a->record.position_ticks;
+        last_rate_mdeg_s_[i] = a->record.rate_mdeg_s;
+      }
     }
   }
   const auto state_at = [this](std::int64_t ts) {
@@ -412,6 +490,22 @@ void Gateway::take_tx(std::int64_t t_ns, std::vector<std::uint8_t>& out) {
     uart_base_ns_ = t_ns;
     uart_bytes_ = 0;
   }
+}
+
+VirtualGimbalMotion Gateway::motion() const {
+  VirtualGimbalMotion m;
+  const std::int64_t t = std::max<std::int64_t>(0, next_tick_ns_ - kTickNs);
+  m.t_s = static_cast<double>(t) * 1e-9;
+  const AxisState x = servos_[0].state_at(t), y = servos_[1].state_at(t);
+  m.x_angle_rad = x.angle_rad;
+  m.x_rate_rad_s = x.rate_rad_s;
+  m.y_angle_rad = y.angle_rad;
+  m.y_rate_rad_s = y.rate_rad_s;
+  m.references_received = stats_.references_received;
+  if (ever_contact_) m.last_contact_s = static_cast<double>(last_contact_ns_) * 1e-9;
+  m.watchdog = watchdog_status(t).state;
+  m.watchdog_trips = stats_.watchdog_trips;
+  return m;
 }
 
 VirtualGimbalStats Gateway::stats() const {

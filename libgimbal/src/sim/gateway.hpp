@@ -40,6 +40,7 @@ class Gateway {
   bool tx_pending() const noexcept { return !tx_.empty(); }
 
   VirtualGimbalStats stats() const;
+  VirtualGimbalMotion motion() const;
   std::vector<std::uint8_t> imu_blob() const { return imu_stored_blob_; }
   // Link write failures the caller saw (bytes the host never got).
   void count_link_loss(std::uint64_t bytes) noexcept { stats_.bytes_lost_link_full += bytes; }
@@ -54,6 +55,9 @@ class Gateway {
   };
   void handle(const FrameView& f);
   void handle_reference(const Reference& r, std::uint8_t seq);
+  // The reference watchdog (docs/protocol.md): checked every tick.
+  void watch_references(std::int64_t t_ns);
+  WatchdogStatus watchdog_status(std::int64_t t_ns) const;
   void reply_ack(MessageType type, std::uint8_t seq, AckStatus status);
   // Queues an uplink frame; false (counted) when the TX buffer cannot take it whole.
   bool queue(const Message& m) { return queue(m, now_ns_); }
@@ -83,8 +87,17 @@ class Gateway {
   bool have_counter_ = false;
   std::uint8_t config_counter_ = 0;
   std::uint16_t restarts_ = 0;
-  std::int64_t last_reference_ns_ = 0;
+  // Watchdog: the last Reference or accepted KeepAlive; after a trip the servos
+  // get rate 0 for kWatchdogBrakeNs, then hold the angle they were at.
+  std::uint16_t watchdog_timeout_ms_ = 0;
+  std::int64_t last_contact_ns_ = 0;
+  bool ever_contact_ = false;
   bool watchdog_hold_ = false;
+  std::int64_t watchdog_trip_ns_ = 0;
+  std::uint16_t watchdog_trips_ = 0;
+  std::array<std::uint16_t, 2> last_position_ticks_{};
+  std::array<std::int32_t, 2> last_rate_mdeg_s_{};
+  std::array<double, 2> watchdog_rate0_mdeg_s_{};
   std::array<ServoReference, 2> references_{};
   std::array<std::array<std::optional<ControllerParams>, 2>, 2> params_{};  // [servo][loop]
   std::optional<SquareWave> square_wave_;

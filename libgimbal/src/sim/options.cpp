@@ -328,6 +328,9 @@ std::optional<std::string> VirtualGimbalOptions::validate() const {
   if (!(abs_pressure_pa > 0 && abs_pressure_pa < 2e7)) return "abs_pressure_pa must be in (0, 2e7)";
   if (!finite_nonneg(abs_pressure_noise_pa) || !finite_nonneg(diff_pressure_noise_pa)) return "pressure noise must be >= 0";
   if (baud_bps < 1200 || baud_bps > 4'000'000) return "baud_bps must be in [1200, 4000000]";
+  if (reference_timeout_ms != 0 &&
+      (reference_timeout_ms < kMinReferenceTimeoutMs || reference_timeout_ms > kMaxReferenceTimeoutMs))
+    return fmt::format("reference_timeout_ms must be 0 (off) or {}…{}", kMinReferenceTimeoutMs, kMaxReferenceTimeoutMs);
   if (tx_buffer_bytes < kMaxFrameBytes + 32)
     return fmt::format("tx_buffer_bytes must hold one frame and a reply ({} bytes)", kMaxFrameBytes + 32);
   return std::nullopt;

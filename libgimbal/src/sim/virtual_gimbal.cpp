@@ -68,6 +68,23 @@ imucal::Result<void> VirtualGimbal::Impl::serve(ByteStream& link, std::int64_t d
   while (!stop_requested.load()) {
     std::int64_t now = sim_now();
     std::int64_t wake;
+    bool late = false;
+    {
+      std::lock_guard lock(mutex);
+      late = now - gateway.tick_ns() > sim::kTickNs && gateway.tick_ns() < end_sim;
+    }
+    if (late) {
+      // After a stall of this process, what the host sent meanwhile waits in the link:
+      // take it before the late ticks run, or the reference watchdog would see a
+      // silence the host never left (a real gateway's UART and timer do not stall).
+      for (;;) {
+        auto got = link.read(in, link_clk.now_ns());
+        if (!got) return std::unexpected(got.error());
+        if (*got == 0) break;
+        std::lock_guard lock(mutex);
+        gateway.receive(std::span<const std::uint8_t>(in.data(), *got), now);
+      }
+    }
     {
       std::lock_guard lock(mutex);
       if (now >= gateway.tick_ns() && gateway.tick_ns() < end_sim) {
@@ -175,6 +192,11 @@ imucal::Result<void> VirtualGimbal::last_result() const {
 VirtualGimbalStats VirtualGimbal::stats() const {
   std::lock_guard lock(impl_->mutex);
   return impl_->gateway.stats();
+}
+
+VirtualGimbalMotion VirtualGimbal::motion() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->gateway.motion();
 }
 
 void VirtualGimbal::schedule_faults(const FaultPlan& plan) {

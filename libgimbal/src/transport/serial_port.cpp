@@ -8,7 +8,9 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cerrno>
+#include <mutex>
 #include <stdexcept>
 #include <utility>
 
@@ -61,7 +63,19 @@ struct SerialPort::Impl {
   std::string path;
   int baud;
   bool low_latency = false;
+  // Released before the fd closes: unlocking a closed fd number could hit a reused one.
+  std::mutex lock_mutex;
+  std::optional<DeviceLock> lock;
+  void unlock() noexcept {
+    std::lock_guard g(lock_mutex);
+    lock.reset();
+  }
+  ~Impl() { unlock(); }
 };
+
+namespace {
+std::atomic<bool> g_lock_dir_warned{false};  // "not writable" is said once per process
+}  // namespace
 
 std::span<const int> SerialPort::supported_bauds() noexcept { return kBaudValues; }
 bool SerialPort::is_supported_baud(int baud) noexcept { return find_baud(baud) != nullptr; }
@@ -90,6 +104,15 @@ Result<std::unique_ptr<SerialPort>> SerialPort::open(const std::string& path, co
   auto impl = std::make_unique<Impl>(fd, path, options.baud);
   auto fail_errno = [&](const char* what) { return imucal::fail(Errc::io_error, detail::errno_text(what, errno), path); };
 
+  if (options.lock) {
+    auto lock = DeviceLock::acquire(fd, path, options.lock_options);
+    if (!lock) return std::unexpected(lock.error());
+    if (options.on_notice) {
+      if (lock->stale_removed()) options.on_notice(*lock->stale_removed());
+      if (lock->warning() && !g_lock_dir_warned.exchange(true)) options.on_notice(*lock->warning());
+    }
+    impl->lock = std::move(*lock);
+  }
   if (options.exclusive && ::ioctl(fd, TIOCEXCL) != 0) return fail_errno("ioctl(TIOCEXCL)");
 
   termios tio{};
@@ -125,7 +148,10 @@ Result<std::size_t> SerialPort::read(std::span<std::uint8_t> buf, std::int64_t d
 Result<void> SerialPort::write(std::span<const std::uint8_t> data, std::int64_t deadline_ns) {
   return impl_->stream.write(data, deadline_ns);
 }
-void SerialPort::close() noexcept { impl_->stream.close(); }
+void SerialPort::close() noexcept {
+  impl_->unlock();
+  impl_->stream.close();
+}
 Clock& SerialPort::clock() const { return impl_->stream.clock(); }
 const std::string& SerialPort::path() const noexcept { return impl_->path; }
 int SerialPort::baud() const noexcept { return impl_->baud; }
