@@ -12,7 +12,8 @@ set(_im ${PROJECT_SOURCE_DIR}/libimucal/src)
 set(_gb ${PROJECT_SOURCE_DIR}/libgimbal/src)
 set(_fuzz_common ${_im}/error.cpp)
 set(_fuzz_run_log ${_im}/run_log.cpp ${_im}/io/run_log_reader.cpp ${_im}/io/run_log_text.cpp
-    ${_im}/io/run_log_writer.cpp ${_im}/io/file_io.cpp ${_im}/sensors.cpp)
+    ${_im}/io/run_log_writer.cpp ${_im}/io/file_io.cpp ${_im}/sensors.cpp
+    ${_im}/io/column_map.cpp ${_im}/io/matlab_log_reader.cpp)
 set(_fuzz_sources_run_log ${_fuzz_run_log})
 set(_fuzz_sources_calibration_json ${_im}/calibration_io.cpp ${_im}/json_error.cpp ${_im}/sensor_terms.cpp
     ${_im}/sensors.cpp ${_im}/sensor_model.cpp ${_im}/io/file_io.cpp)

@@ -254,20 +254,21 @@ TEST(ParseRunLog, BadNumberNamesFileLineColumnIndexAndName) {
 
 TEST(ParseRunLog, NanOrInfTextIsAnError) {
   for (const char* bad : {"nan", "NaN", "inf", "-Infinity"}) {
-    const Error e = parse_err(std::string("t,a\n0,1\n1,") + bad + "\n2,2\n");
+    // In a standard column; an unknown column holding text is dropped (ForeignCsv tests).
+    const Error e = parse_err(std::string("t,acc1_x\n0,1\n1,") + bad + "\n2,2\n");
     EXPECT_EQ(e.code, Errc::parse_error);
     EXPECT_EQ(e.line, 3u);
-    EXPECT_THAT(e.message, HasSubstr("column 2 (a): NaN/Inf not allowed"));
+    EXPECT_THAT(e.message, HasSubstr("column 2 (acc1_x): NaN/Inf not allowed"));
     EXPECT_THAT(e.message, HasSubstr("leave the field empty"));
   }
 }
 
 TEST(ParseRunLog, NumberWithTrailingGarbageIsAnError) {
-  EXPECT_EQ(parse_err("t,a\n0,1.5x\n1,1\n").what(),
-            "run.csv:2: column 2 (a): expected a number, got \"1.5x\"");
-  EXPECT_EQ(parse_err("t,a\n0,1 5\n1,1\n").what(),
-            "run.csv:2: column 2 (a): expected a number, got \"1 5\"");
-  EXPECT_THAT(parse_err("t,a\n0,1e999\n1,1\n").message, HasSubstr("out of range"));
+  EXPECT_EQ(parse_err("t,gyr1_x\n0,1.5x\n1,1\n").what(),
+            "run.csv:2: column 2 (gyr1_x): expected a number, got \"1.5x\"");
+  EXPECT_EQ(parse_err("t,gyr1_x\n0,1 5\n1,1\n").what(),
+            "run.csv:2: column 2 (gyr1_x): expected a number, got \"1 5\"");
+  EXPECT_THAT(parse_err("t,gyr1_x\n0,1e999\n1,1\n").message, HasSubstr("out of range"));
 }
 
 TEST(ParseRunLog, WrongFieldCountInMiddleRowIsAnError) {
@@ -295,7 +296,12 @@ TEST(ParseRunLog, EmptyFileOrNoHeaderIsAnError) {
   const Error e = parse_err("0.0,1,2\n0.004,1,2\n");
   EXPECT_EQ(e.line, 1u);
   EXPECT_THAT(e.message, HasSubstr("expected a header line of column names"));
-  EXPECT_EQ(parse_err("t,,a\n").what(), "run.csv:1: column 2: empty column name in the header");
+  // A column without a name is dropped (with a warning), not an error.
+  ReadLogReport report;
+  const RunLog log = parse_ok("t,,a\n0,1,2\n", &report);
+  EXPECT_EQ(log.column_names(), (std::vector<std::string>{"t", "a"}));
+  ASSERT_EQ(report.warnings.size(), 1u);
+  EXPECT_THAT(report.warnings[0], HasSubstr("column 2 (no name)"));
 }
 
 TEST(ParseRunLog, TruncatedLastLineIsSkippedWithWarning) {
@@ -327,7 +333,7 @@ TEST(ParseRunLog, LastLineWithoutLineEndIsKeptWithWarningWhenItParses) {
 }
 
 TEST(ParseRunLog, BadNumberOnLastLineWithLineEndIsAnError) {
-  EXPECT_EQ(parse_err("t,a\n0,1\n1,x\n").what(), "run.csv:3: column 2 (a): expected a number, got \"x\"");
+  EXPECT_EQ(parse_err("t,acc1_x\n0,1\n1,x\n").what(), "run.csv:3: column 2 (acc1_x): expected a number, got \"x\"");
 }
 
 TEST(ReadRunLog, MissingFileIsAnIoErrorNamingIt) {

@@ -76,6 +76,22 @@ class IMUCAL_EXPORT RunLog {
   std::size_t rows_ = 0;
 };
 
+// One entry of a column map for logs written by other loggers: the run-log column
+// `name` is made as `scale·source + offset` from the file's column `source` (which
+// is kept as an unknown column unless it is `name` itself).
+struct ColumnMap {
+  std::string name;
+  std::string source;
+  double scale = 1.0;
+  double offset = 0.0;
+};
+
+// Parses a column map "NEW=OLD[*K|/K][+C|-C],…", OLD optionally negated:
+//   "t=time_ms*0.001,acc1_x=ax,acc1_y=-ay,gyr1_z=gz/131"
+// Errc::invalid_data (no file) naming the entry and what was expected: names must be
+// writable column names, K finite and non-zero, `t`'s scale positive, each NEW once.
+IMUCAL_EXPORT Result<std::vector<ColumnMap>> parse_column_map(std::string_view text);
+
 struct ReadLogOptions {
   // Unwrap x_angle_meas / y_angle_meas (the encoder may wrap to [0,360) or [-180,180)).
   bool unwrap_angles = true;
@@ -85,16 +101,32 @@ struct ReadLogOptions {
   // log-format.md: `t` is monotonic. When set, a row whose t is not above the previous
   // row's is a parse error at its line (rows with an empty t are not compared).
   bool require_increasing_time = false;
+  // Columns made from others (--map); their sources must hold numbers, and a
+  // required column may be a map's target.
+  std::vector<ColumnMap> column_map;
 };
 
 struct ReadLogReport {
   std::size_t lines_read = 0;  // physical lines in the file
   std::size_t header_line = 0;  // 1-based line of the column names
   std::vector<std::string> warnings;  // e.g. "run.csv:15002: truncated last line skipped"
+  // What the reader decided about the layout, e.g. "run.csv:3: fields separated by ';'
+  // (',' read as the decimal point)"; not problems, but worth a line on stderr.
+  std::vector<std::string> notes;
+  char delimiter = ',';  // CSV field separator found in the header (',' ';' or '\t')
+  bool matlab = false;   // read as a Matlab/Octave script
 };
 
 // Tolerant reader: comments/metadata, any column order, unknown columns kept,
-// empty fields, CRLF, blanks around fields, wrapped angles. Errors are
+// empty fields, CRLF, blanks around fields, wrapped angles. Dispatches on the
+// content (and a `.m` name): a Matlab/Octave script (the seed's logs and
+// write_matlab's) is evaluated as described in io/matlab_log_reader.hpp. CSV from
+// other programs: the field separator is ',' ';' or tab, the one found most often
+// in the header (with ';' or tab, a ',' inside a number is its decimal point: 12,5
+// is 12.5; there are no thousands separators); fields and names may be in double
+// quotes ("" for a quote); columns without a name, and columns that are not
+// standard (log-format.md) and hold text, are dropped with one warning naming
+// them; empty fields after the last column are ignored. Errors are
 // Errc::parse_error naming file and line, with the field's 1-based index, column
 // name and what was expected in the message, e.g.
 //   run.csv:17: column 5 (x_angle_meas): expected a number, got "abc"

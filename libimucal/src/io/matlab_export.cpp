@@ -8,49 +8,12 @@
 #include <imucal/run_log.hpp>
 
 #include "file_io.hpp"
+#include "matlab_arrays.hpp"
 #include "run_log_text.hpp"
 
 namespace imucal {
 
 namespace {
-
-struct MatlabArray {
-  std::string_view name;
-  std::vector<std::string_view> columns;  // 1 → N×1, 3 → N×3
-};
-
-const std::vector<MatlabArray>& matlab_arrays() {
-  static const std::vector<MatlabArray> kArrays = {
-      {"t", {"t"}},
-      {"x_control_mode", {"x_control_mode"}},
-      {"x_w_ref", {"x_w_ref"}},
-      {"x_angle_ref", {"x_angle_ref"}},
-      {"x_w_meas", {"x_w_meas"}},
-      {"x_angle_meas", {"x_angle_meas"}},
-      {"y_control_mode", {"y_control_mode"}},
-      {"y_w_ref", {"y_w_ref"}},
-      {"y_angle_ref", {"y_angle_ref"}},
-      {"y_w_meas", {"y_w_meas"}},
-      {"y_angle_meas", {"y_angle_meas"}},
-      {"IMU_Acc1", {"acc1_x", "acc1_y", "acc1_z"}},
-      {"IMU_Acc2", {"acc2_x", "acc2_y", "acc2_z"}},
-      {"IMU_Comp", {"comp_x", "comp_y", "comp_z"}},
-      {"IMU_Gyr1", {"gyr1_x", "gyr1_y", "gyr1_z"}},
-      {"IMU_Gyr2", {"gyr2_x", "gyr2_y", "gyr2_z"}},
-      {"IMU_data_index", {"imu_data_index"}},
-      {"IMU_L3G4200D_temp", {"temp_l3g4200d"}},
-      {"IMU_MPU6050_temp", {"temp_mpu6050"}},
-      {"IMU_SentDataSetNum", {"imu_sent_data_set_num"}},
-      {"IMU_abs_p_temp", {"abs_p_temp"}},
-      {"IMU_diff_p_temp", {"diff_p_temp"}},
-      {"IMU_abs_p", {"abs_p"}},
-      {"IMU_diff_p", {"diff_p"}},
-  };
-  return kArrays;
-}
-
-// Servo current and PWM are not in the lab's original list; exported only when recorded.
-constexpr std::string_view kOptionalArrays[] = {"x_current", "x_pwm", "y_current", "y_pwm"};
 
 std::string one_line(std::string_view s) {
   std::string out(s);
@@ -69,7 +32,7 @@ Result<void> write_matlab(const std::filesystem::path& path, const RunLog& log) 
   // Matrix columns: every exported log column that is present, in array order.
   std::vector<const RunLog::Column*> columns;
   std::string slices;
-  auto add_slice = [&](std::string_view array, const std::vector<std::string_view>& cols) {
+  auto add_slice = [&](std::string_view array, std::span<const std::string_view> cols) {
     std::vector<std::size_t> index;  // 1-based matrix column, 0 = absent
     for (auto c : cols) {
       if (const auto* data = log.find(c)) {
@@ -98,9 +61,9 @@ Result<void> write_matlab(const std::filesystem::path& path, const RunLog& log) 
     }
     slices += "];\n";
   };
-  for (const auto& a : matlab_arrays()) add_slice(a.name, a.columns);
-  for (auto name : kOptionalArrays)
-    if (log.has(name)) add_slice(name, {name});
+  for (const auto& a : detail::matlab_arrays())
+    if (!a.optional || log.has(a.columns[0]))
+      add_slice(a.name, std::span<const std::string_view>(a.columns.data(), a.width));
 
   std::string out;
   out.reserve(1024 + log.rows() * (columns.size() + 1) * 10);
