@@ -1,11 +1,18 @@
-// Run-log CSV throughput: parse and format of a realistic 10-minute 250 Hz log
-// with every standard column (values as the recorder writes them).
+// Run-log throughput: parse and format of a realistic 10-minute 250 Hz log with
+// every standard column (values as the recorder writes them), and reading its
+// Matlab/Octave export back.
 //   build/bin/bench-run_log --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 
 #include <benchmark/benchmark.h>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <random>
+#include <string>
 
 #include <imucal/run_log.hpp>
 
@@ -99,6 +106,28 @@ void BM_FormatRunLog(benchmark::State& state) {
   state.SetBytesProcessed(static_cast<int64_t>(state.iterations() * bytes));
 }
 BENCHMARK(BM_FormatRunLog)->Unit(benchmark::kMillisecond);
+
+// The same log as write_matlab's `.m` export, read back by the Matlab reader
+// (the seed's logs and our export go through it).
+void BM_ParseMatlabExport(benchmark::State& state) {
+  auto log = imucal::parse_run_log(log_text(), "bench.csv");
+  const auto path = std::filesystem::temp_directory_path() / ("bench_run_log_" + std::to_string(::getpid()) + ".m");
+  if (!log || !imucal::write_matlab(path, *log)) {
+    state.SkipWithError("export failed");
+    return;
+  }
+  std::ifstream in(path, std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::filesystem::remove(path);
+  for (auto _ : state) {
+    auto back = imucal::parse_run_log(text, "bench.m");
+    if (!back || back->rows() != kRows) state.SkipWithError("parse failed");
+    benchmark::DoNotOptimize(back);
+  }
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations() * text.size()));
+  state.counters["file_MB"] = static_cast<double>(text.size()) / 1e6;
+}
+BENCHMARK(BM_ParseMatlabExport)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -6,14 +6,28 @@
 #include <fstream>
 
 #include "cli.hpp"
+#include "commands.hpp"
 
 namespace imucal_fit {
 
 bool is_run_log(const std::string& path) {
+  if (map_given() || path.ends_with(".m")) return true;
   std::ifstream f(path);
   std::string line;
   std::getline(f, line);
-  return line.rfind("# format: gimbal-log/", 0) == 0;
+  if (line.rfind("# format: gimbal-log/", 0) == 0) return true;
+  // A log whose comment lines a spreadsheet dropped: its header names the column t.
+  while (f && (line.empty() || line[0] == '#')) std::getline(f, line);
+  std::string field;
+  for (char c : line + ",") {
+    if (c == ',' || c == ';' || c == '\t') {
+      if (field == "t" || field == "\"t\"") return true;
+      field.clear();
+    } else if (c != ' ' && c != '\r') {
+      field.push_back(c);
+    }
+  }
+  return false;
 }
 
 imucal::TableColumns table_columns(const std::vector<int>& columns, double time_scale_s) {

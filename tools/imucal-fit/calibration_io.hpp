@@ -10,7 +10,9 @@
 
 namespace imucal_fit {
 
-// True when the file's first line names the run-log format; otherwise it is a table.
+// True when the file is a run log rather than a table: its first line names the
+// format, its name ends in .m, its header (after '#' lines) has a column t, or a
+// --map was given.
 bool is_run_log(const std::string& path);
 
 // The table layout from --columns (t,x,y,z[,x,y,z]; empty: the reader's default)

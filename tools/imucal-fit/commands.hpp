@@ -22,6 +22,18 @@ Command add_static_command(CLI::App& parent);
 Command add_mag_command(CLI::App& parent);
 Command add_noise_command(CLI::App& parent);
 Command add_export_command(CLI::App& parent);
+Command add_convert_command(CLI::App& parent);
+
+// --map NEW=OLD[*K|/K],… for another logger's columns, on every subcommand that
+// reads run logs (log_input.cpp); log_options() carries it to the reader.
+void add_map_option(CLI::App& app);
+imucal::ReadLogOptions log_options();
+bool map_given();
+// The reader's notes (e.g. the field separator) and warnings on stderr, as
+// "WHO: note: …" / "WHO: warning: …", unless `quiet`.
+void print_read_report(const std::string& who, const imucal::ReadLogReport& report, bool quiet);
+// read_run_log with log_options(), printing the report.
+imucal::Result<imucal::RunLog> read_log(const std::string& who, const std::string& path, bool quiet);
 
 // The command line as typed, for reports (report.cpp).
 void set_command_line(int argc, char** argv);

@@ -111,8 +111,7 @@ int run_fit(const Args& a) {
       fmt::print(stderr, "imucal-fit: {}\n", log.error().what());
       return cli::kRuntimeFailure;
     }
-    if (!a.quiet)
-      for (const auto& w : report.warnings) fmt::print(stderr, "imucal-fit: warning: {}\n", w);
+    print_read_report("imucal-fit", report, a.quiet);
     if (!a.quiet)
       fmt::print(stderr, "imucal-fit: {}: {} rows, sensors: {}\n", path, log->rows(), fmt::join(log->sensors(), " "));
     logs.push_back(std::move(*log));
@@ -193,12 +192,14 @@ int run_fit(const Args& a) {
 }  // namespace
 
 imucal::Result<imucal::RunLog> read_gimbal_run(const std::string& path, imucal::ReadLogReport* report) {
-  imucal::ReadLogOptions o;
+  imucal::ReadLogOptions o = log_options();
   o.required_columns = {"t", "x_angle_meas", "y_angle_meas"};
   o.require_increasing_time = true;
   imucal::ReadLogReport local;
+  const bool print = !report;  // a caller without a report gets its notes and warnings printed
   if (!report) report = &local;
   auto log = imucal::read_run_log(path, o, report);
+  if (log && print) print_read_report("imucal-fit", *report, false);
   if (log && log->sensors().empty())
     return imucal::fail(imucal::Errc::invalid_data,
                         "no sensor columns in the header (expected e.g. gyr1_x, gyr1_y, gyr1_z or acc1_x, acc1_y, "

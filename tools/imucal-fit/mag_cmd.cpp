@@ -38,7 +38,7 @@ int run_mag(const Args& a) {
     fmt::print(stderr, "imucal-fit mag: {}\n", err);
     return cli::kUsage;
   }
-  auto log = imucal::read_run_log(a.log);
+  auto log = read_log("imucal-fit mag", a.log, a.quiet);
   if (!log) {
     fmt::print(stderr, "imucal-fit mag: {}\n", log.error().what());
     return cli::kRuntimeFailure;

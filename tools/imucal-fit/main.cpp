@@ -25,7 +25,10 @@ int main(int argc, char** argv) {
       imucal_fit::add_mag_command(app),
       imucal_fit::add_noise_command(app),
       imucal_fit::add_export_command(app),
+      imucal_fit::add_convert_command(app),
   };
+  for (const auto& c : commands)
+    if (c.app->get_name() != "export") imucal_fit::add_map_option(*c.app);
   if (argc > 1 && argv[1][0] != '-') {
     bool known = false;
     for (const auto& c : commands) known = known || c.app->get_name() == argv[1];

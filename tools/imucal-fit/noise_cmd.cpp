@@ -41,7 +41,7 @@ struct Series {
 imucal::Result<std::map<std::string, Series>> load(const Args& a) {
   std::map<std::string, Series> out;
   if (is_run_log(a.input)) {
-    auto log = imucal::read_run_log(a.input);
+    auto log = read_log("imucal-fit noise", a.input, a.quiet);
     if (!log) return std::unexpected(log.error());
     const auto names = a.sensors.empty() ? log->sensors() : a.sensors;
     for (const auto& name : names) {

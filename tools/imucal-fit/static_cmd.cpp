@@ -27,8 +27,8 @@ struct Args {
   double time_scale_s = 1.0;
   std::string accel_sensor = "acc1", gyro_sensor = "gyr1";
   double gravity = imucal::kStandardGravity;
-  double window_s = 1.0, init_rest_s = 50.0, min_pose_s = 1.0, gyro_scale_guess = 0.0;
-  std::size_t min_poses = 12, samples_per_pose = 0;
+  double window_s = 1.0, init_rest_s = 0.0, min_pose_s = 1.0, gyro_scale_guess = 0.0;
+  std::size_t min_poses = 9, samples_per_pose = 0;
   std::string gyro_bias = "initial-rest";
   bool no_gyro = false, quiet = false, verbose = false;
 };
@@ -36,7 +36,7 @@ struct Args {
 imucal::Result<imucal::ImuSeries> load(const Args& a) {
   if (a.inputs.size() == 2) return imucal::read_imu_tables(a.inputs[0], a.inputs[1]);
   if (is_run_log(a.inputs[0])) {
-    auto log = imucal::read_run_log(a.inputs[0]);
+    auto log = read_log("imucal-fit static", a.inputs[0], a.quiet);
     if (!log) return std::unexpected(log.error());
     return imucal::imu_series_from_log(*log, a.accel_sensor, a.no_gyro ? "" : a.gyro_sensor);
   }
@@ -84,6 +84,7 @@ int run_static(const Args& a) {
   }
   const auto& summary = result->summary;
   if (!a.quiet) {
+    if (!summary.options_used.empty()) fmt::print(stderr, "imucal-fit static: options: {}\n", summary.options_used);
     fmt::print(stderr, "imucal-fit static: {}\n", summary.brief());
     for (const auto& w : summary.warnings) fmt::print(stderr, "imucal-fit static: warning: {}\n", w);
   }
@@ -117,13 +118,17 @@ Command add_static_command(CLI::App& parent) {
   c->add_option("--window-s", a->window_s, "Variance window of the static detector, s")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  c->add_option("--init-rest-s", a->init_rest_s, "Length of the initial rest (threshold unit, gyro bias), s")
+  c->add_option("--init-rest-s", a->init_rest_s,
+                "Length of the initial rest (threshold unit, gyro bias), s; 0: detected (it ends where the "
+                "variance leaves the static range)")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::NonNegativeNumber);
   c->add_option("--min-pose-s", a->min_pose_s, "Shortest static interval counted as a pose, s")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
-  c->add_option("--min-poses", a->min_poses, "Fewest poses for a threshold to be a candidate")->capture_default_str();
+  c->add_option("--min-poses", a->min_poses,
+                "Fewest poses for a threshold to be a candidate (9: the accelerometer's unknowns; a warning below 12)")
+      ->capture_default_str();
   c->add_option("--samples-per-pose", a->samples_per_pose,
                 "0: one residual per pose mean; N: the N central samples each (imu_tk: 100)")
       ->capture_default_str();
@@ -139,8 +144,9 @@ Command add_static_command(CLI::App& parent) {
   c->add_flag("-q,--quiet", a->quiet, "No progress or warnings on stderr");
   c->add_flag("-v,--verbose", a->verbose, "Threshold candidates and more on stderr");
   c->footer(
-      "Record: ~50 s at rest, then 20-40 poses held 2-5 s each, turned by hand between them,\n"
-      "covering all directions of gravity.\n\n"
+      "Record: 30-50 s at rest, then 12-40 poses (9 at the very least) held 2-5 s each, turned by hand\n"
+      "between them, covering all directions of gravity. The rest's length is detected; the warnings name\n"
+      "what the poses leave undetermined and which poses would fix it.\n\n"
       "Examples:\n"
       "  imucal-fit static imu.txt -o cal.json                  # t ax ay az gx gy gz per line\n"
       "  imucal-fit static acc.mat gyro.mat --gravity 9.81744   # imu_tk's two files\n"

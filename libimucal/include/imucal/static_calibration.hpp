@@ -3,11 +3,15 @@
 // static poses (≥ 12, well spread over the sphere) after an initial rest, with
 // rotations between them (the method of Tedaldi, Pretto & Menegatti, ICRA 2014).
 //
+// 0. The initial rest is detected (unless given): it ends at the first sample whose
+//    variance norm (below) exceeds 3 times the norm's 10 % quantile over the
+//    recording (the level of a static sample); it must be at least 3 windows long.
 // 1. Static intervals: per sample, the variance of each accelerometer axis over a
 //    centred window of `window_s`; the norm of the three variances below a
 //    threshold means "static". The threshold is k·σ²_rest, σ²_rest the same norm
-//    over the initial rest; k is chosen automatically (the candidate whose
-//    accelerometer fit has the smallest RMS residual, among those with enough poses).
+//    over the initial rest; k is chosen automatically: among the candidates with
+//    enough poses, those whose accelerometer fit's residual standard deviation (RMS
+//    corrected for the 9 unknowns) is within 5 % of the lowest, the largest k.
 // 2. Accelerometer, from the mean raw reading ȳ_p of each pose p:
 //        minimise Σ_p (g − |U·(ȳ_p − o)|)²
 //    U upper-triangular (6) and o (3). Only the magnitude of gravity is known, so
@@ -44,7 +48,8 @@ namespace imucal {
 
 struct StaticDetectorOptions {
   double window_s = 1.0;      // variance window (imu_tk: 101 samples at 100 Hz)
-  double init_rest_s = 50.0;  // the initial rest: threshold unit and gyro bias
+  // The initial rest (threshold unit and gyro bias), s; 0: detected from the data.
+  double init_rest_s = 0.0;
   // Threshold candidates as multiples of σ²_rest; the best accelerometer fit wins.
   std::vector<double> threshold_factors = {2, 3, 4, 5, 6, 7, 8, 9, 10};
   double min_pose_s = 1.0;  // shorter static intervals are not poses
@@ -77,7 +82,9 @@ struct StaticCalibrationOptions {
   double gravity_m_s2 = 9.80665;  // local |g|
   StaticDetectorOptions detector;
   GyroBias gyro_bias = GyroBias::initial_rest;
-  std::size_t min_poses = 12;  // fewer detected poses: that threshold is not a candidate
+  // Fewer detected poses: that threshold is not a candidate. 9 (the accelerometer's
+  // unknowns) at least; below 12 the result carries a warning.
+  std::size_t min_poses = 9;
   // 0: each pose contributes its mean (one residual); N > 0: its N central samples,
   // each its own residual (imu_tk's choice, 100); poses shorter than N are dropped.
   std::size_t samples_per_pose = 0;
@@ -112,6 +119,9 @@ struct StaticCalibrationSummary {
   std::size_t samples = 0;
   double rate_hz = 0;
   double rest_variance_norm = 0;  // σ²_rest, (input unit)²
+  double init_rest_s = 0;         // the initial rest used
+  bool init_rest_detected = false;
+  std::string options_used;       // one line: the options it ran with, detected values included
   double threshold_factor = 0;    // the chosen k
   std::vector<StaticPose> poses;  // at the chosen threshold
   double accel_rms_m_s2 = 0;      // over the poses
@@ -132,7 +142,16 @@ struct StaticCalibrationResult {
   StaticCalibrationSummary summary;
 };
 
-// Errors (Errc::invalid_data): too short for the initial rest, no accelerometer.
+// Identifiability: from each fit's covariance (residual variance, floored by the
+// pose means' noise from the initial rest), a warning names every parameter the
+// poses do not determine and the poses that would, e.g.
+//   "acc1: x-y misalignment not determined (sigma 27 mrad): add poses with gravity
+//    between +x and +y"
+// (limits: misalignment 2 mrad, scale 0.2 %, offset 0.05 m/s^2; gyroscope: any
+// matrix element of a column above 1 % of the scale: "turn about z between poses").
+//
+// Errors (Errc::invalid_data): too short for the initial rest, no initial rest found,
+// no accelerometer.
 // A fit that finds too few poses or does not converge is not an error: see usable().
 IMUCAL_EXPORT Result<StaticCalibrationResult> calibrate_static(const ImuSeries& series,
                                                                const StaticCalibrationOptions& options = {});

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
@@ -31,7 +32,7 @@ std::optional<GyroBias> parse_gyro_bias(std::string_view s) noexcept {
 
 std::string StaticDetectorOptions::validate() const {
   if (!(window_s > 0) || !std::isfinite(window_s)) return "the variance window must be > 0 s";
-  if (!(init_rest_s > 0) || !std::isfinite(init_rest_s)) return "the initial rest must be > 0 s";
+  if (!(init_rest_s >= 0) || !std::isfinite(init_rest_s)) return "the initial rest must be >= 0 s (0: detected)";
   if (threshold_factors.empty()) return "give at least one threshold factor";
   for (double k : threshold_factors)
     if (!(k > 0) || !std::isfinite(k)) return "threshold factors must be > 0";
@@ -108,6 +109,59 @@ TriadForm triad_form(const AffineModel& m) {
 namespace {
 
 constexpr double kMinSegmentAngleRad = 0.3;  // for the data-derived gyro scale guess
+// Identifiability limits (1σ from the covariance): above these a parameter is named
+// as not determined. MEMS mounting misalignment is a few mrad and scale errors a few
+// 0.1 %, so an estimate with a larger σ says nothing about the sensor.
+constexpr double kMisalignSigmaLimitRad = 2e-3;
+constexpr double kScaleSigmaLimitRel = 2e-3;
+constexpr double kOffsetSigmaLimitM_s2 = 0.05;  // ≈ 5 mg
+constexpr double kGyroColumnSigmaLimitRel = 0.01;
+// The rest ends where the variance norm first exceeds this many times a static
+// sample's level: the noise of a 1 s window's variance is ≈ 10 %, so 3× is no
+// fluctuation, and a hand starting to move is caught before the gyro bias sees it.
+constexpr double kRestEndFactor = 3.0;
+// Threshold candidates whose residual sigma is within this of the best are as good
+// (the statistic's own noise is ≈ 1/√(2·dof), 13 % for 30 poses): the largest
+// threshold among them wins, keeping the most samples per pose.
+constexpr double kSigmaTie = 1.05;
+constexpr double kShortRestS = 10.0;  // below: the gyro bias and the threshold unit rest on little
+constexpr std::size_t kWarnPoses = 12;  // Tedaldi et al.: at least 12 well-spread poses
+
+constexpr const char* kAxis[] = {"x", "y", "z"};
+
+// The parameter covariance σ²·(JᵀJ)⁻¹ by eigen-decomposition: directions the data do
+// not constrain (eigenvalues ≈ 0) get a huge variance instead of a NaN.
+// The parameters differ in scale by many decades (scale factors ~1e-4, offsets
+// ~1e4 counts), so JᵀJ is first equilibrated by its diagonal.
+Eigen::MatrixXd covariance(const Eigen::MatrixXd& JtJ, double sigma2) {
+  const Eigen::VectorXd d = JtJ.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  const Eigen::MatrixXd A = d.asDiagonal() * JtJ * d.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(A);
+  Eigen::VectorXd inv = es.eigenvalues();
+  const double top = std::max(inv.cwiseAbs().maxCoeff(), 1e-300);
+  for (Eigen::Index i = 0; i < inv.size(); ++i) inv[i] = inv[i] > 1e-12 * top ? 1.0 / inv[i] : 1e12 / top;
+  return sigma2 * d.asDiagonal() * (es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose()) *
+         d.asDiagonal();
+}
+
+// σ of f(p) for the covariance C, by central differences.
+Eigen::VectorXd sigma_of(const std::function<Eigen::VectorXd(const Eigen::VectorXd&)>& f, const Eigen::VectorXd& p,
+                         const Eigen::MatrixXd& C) {
+  const Eigen::VectorXd f0 = f(p);
+  Eigen::MatrixXd D(f0.size(), p.size());
+  for (Eigen::Index j = 0; j < p.size(); ++j) {
+    const double h = 1e-6 * std::max(std::abs(p[j]), 1e-3);
+    Eigen::VectorXd a = p, b = p;
+    a[j] += h;
+    b[j] -= h;
+    D.col(j) = (f(a) - f(b)) / (2 * h);
+  }
+  return (D * C * D.transpose()).diagonal().cwiseMax(0.0).cwiseSqrt();
+}
+
+std::string mrad_text(double rad) {
+  return rad * 1e3 >= 1000 ? std::string("> 1000 mrad") : fmt::format("{:.3g} mrad", rad * 1e3);
+}
 
 Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
   Eigen::Matrix3d s;
@@ -174,6 +228,7 @@ struct AccelFit {
   detail::LmResult lm;
   AffineModel model;
   double rms = 0;
+  double sigma = 0;  // residual standard deviation (dof-corrected)
   std::vector<double> residual;
 };
 
@@ -361,13 +416,49 @@ Result<StaticCalibrationResult> calibrate_static(const ImuSeries& series, const 
   sum.samples = n;
   sum.rate_hz = series.rate_hz();
   const double t0 = series.t_s.front();
-  const double rest_end = t0 + o.detector.init_rest_s;
-  if (series.t_s.back() <= rest_end)
-    return fail(Errc::invalid_data,
-                fmt::format("the recording ({:.1f} s) is not longer than the initial rest ({:.1f} s)",
-                            series.t_s.back() - t0, o.detector.init_rest_s));
-  const auto rest_n =
-      static_cast<std::size_t>(std::lower_bound(series.t_s.begin(), series.t_s.end(), rest_end) - series.t_s.begin());
+  const auto window = static_cast<std::size_t>(std::lround(o.detector.window_s * sum.rate_hz));
+  const auto min_pose = static_cast<std::size_t>(std::lround(o.detector.min_pose_s * sum.rate_hz));
+  const std::vector<double> var = moving_variance_norm(series.accel_counts, window);
+  std::size_t rest_n = 0;
+  if (o.detector.init_rest_s > 0) {
+    const double rest_end = t0 + o.detector.init_rest_s;
+    if (series.t_s.back() <= rest_end)
+      return fail(Errc::invalid_data,
+                  fmt::format("the recording ({:.1f} s) is not longer than the initial rest ({:.1f} s)",
+                              series.t_s.back() - t0, o.detector.init_rest_s));
+    rest_n = static_cast<std::size_t>(std::lower_bound(series.t_s.begin(), series.t_s.end(), rest_end) -
+                                      series.t_s.begin());
+  } else {
+    // The rest ends where the variance first leaves the range of the static
+    // candidates: above the largest factor times the level of a static sample. A
+    // static session is mostly at rest, so that level is a low quantile (10 %) of
+    // the whole recording's; a recording that starts moving has no rest.
+    std::vector<double> sorted = var;
+    const auto q = static_cast<std::ptrdiff_t>(sorted.size() / 10);
+    std::nth_element(sorted.begin(), sorted.begin() + q, sorted.end());
+    const double level = sorted[static_cast<std::size_t>(q)];
+    const double k_max = kRestEndFactor;
+    rest_n = static_cast<std::size_t>(
+        std::find_if(var.begin(), var.end(), [&](double v) { return v > k_max * level; }) - var.begin());
+    if (rest_n >= n)
+      return fail(Errc::invalid_data,
+                  fmt::format("found no initial rest followed by turns: over the {:.1f} s the accelerometer's "
+                              "variance never exceeds {:g} times its 10 % quantile (record 30-50 s at rest, then turn "
+                              "the IMU between 9 or more poses; or give the rest's length, --init-rest-s)",
+                              series.t_s.back() - t0, k_max));
+    if (rest_n < 3 * std::max<std::size_t>(window, 1))
+      return fail(Errc::invalid_data,
+                  fmt::format("no initial rest: the IMU moves {:.2f} s after the start (record 30-50 s at rest "
+                              "first, or give the rest's length, --init-rest-s)",
+                              series.t_s[rest_n] - t0));
+    sum.init_rest_detected = true;
+  }
+  if (rest_n < 2) return fail(Errc::invalid_data, "the initial rest holds fewer than 2 samples");
+  sum.init_rest_s = series.t_s[std::min(rest_n, n - 1)] - t0;
+  if (sum.init_rest_s < kShortRestS)
+    sum.warnings.push_back(fmt::format("the initial rest is only {:.1f} s: the gyro bias and the threshold unit come "
+                                       "from it (record 30-50 s at rest)",
+                                       sum.init_rest_s));
 
   // σ²_rest: the variance norm over the whole initial rest.
   {
@@ -377,14 +468,19 @@ Result<StaticCalibrationResult> calibrate_static(const ImuSeries& series, const 
     for (std::size_t i = 0; i < rest_n; ++i) m2 += (series.accel_counts[i] - mean).cwiseAbs2();
     sum.rest_variance_norm = (m2 / static_cast<double>(rest_n - 1)).norm();
   }
-  const auto window = static_cast<std::size_t>(std::lround(o.detector.window_s * sum.rate_hz));
-  const auto min_pose = static_cast<std::size_t>(std::lround(o.detector.min_pose_s * sum.rate_hz));
-  const std::vector<double> var = moving_variance_norm(series.accel_counts, window);
-
-  // Threshold candidates: the one whose accelerometer fit is best.
+  // Threshold candidates: the one whose accelerometer fit is best, judged by the
+  // residual standard deviation (RMS corrected for the 9 unknowns: with few poses a
+  // threshold that finds fewer would otherwise win by fitting them exactly).
   std::optional<AccelFit> best;
   std::vector<StaticInterval> best_intervals;
   std::vector<Eigen::Vector3d> best_means;
+  struct Candidate {
+    double k;
+    AccelFit fit;
+    std::vector<StaticInterval> intervals;
+    std::vector<Eigen::Vector3d> means;
+  };
+  std::vector<Candidate> candidates;
   for (double k : o.detector.threshold_factors) {
     auto intervals = static_intervals(var, k * sum.rest_variance_norm, min_pose);
     if (intervals.size() < o.min_poses) {
@@ -409,13 +505,22 @@ Result<StaticCalibrationResult> calibrate_static(const ImuSeries& series, const 
       say(fmt::format("threshold {}·σ²_rest: {} poses, the fit failed", k, intervals.size()));
       continue;
     }
-    say(fmt::format("threshold {}·σ²_rest: {} poses, rms {:.4g} m/s^2", k, intervals.size(), fit->rms));
-    if (!best || fit->rms < best->rms) {
-      best = std::move(fit);
-      best_intervals = std::move(intervals);
-      best_means = std::move(means);
-      sum.threshold_factor = k;
-    }
+    const auto m = static_cast<double>(fit->residual.size());
+    fit->sigma = m > 9 ? fit->rms * std::sqrt(m / (m - 9)) : std::numeric_limits<double>::infinity();
+    say(fmt::format("threshold {}·σ²_rest: {} poses, rms {:.4g} m/s^2, sigma {:.4g} m/s^2", k, intervals.size(),
+                    fit->rms, fit->sigma));
+    candidates.push_back({k, std::move(*fit), std::move(intervals), std::move(means)});
+  }
+  if (!candidates.empty()) {
+    double lowest = std::numeric_limits<double>::infinity();
+    for (const auto& c : candidates) lowest = std::min(lowest, c.fit.sigma);
+    const Candidate* pick = nullptr;
+    for (const auto& c : candidates)
+      if ((c.fit.sigma <= kSigmaTie * lowest || std::isinf(lowest)) && (!pick || c.k > pick->k)) pick = &c;
+    best = pick->fit;
+    best_intervals = pick->intervals;
+    best_means = pick->means;
+    sum.threshold_factor = pick->k;
   }
   if (!best) {
     sum.termination = Termination::invalid_input;
@@ -450,6 +555,49 @@ Result<StaticCalibrationResult> calibrate_static(const ImuSeries& series, const 
   if (acc.extra["stddev"].empty()) acc.extra.erase("stddev");
   sum.accel_rms_m_s2 = best->rms;
   sum.accel_iterations = best->lm.iterations;
+  if (best_intervals.size() < kWarnPoses)
+    sum.warnings.push_back(fmt::format("only {} poses (9 unknowns of the accelerometer): each one decides the "
+                                       "result; {} or more, spread over all directions, leave room to check it",
+                                       best_intervals.size(), kWarnPoses));
+  {
+    // Residual variance, floored by the noise of a pose mean (per-axis variance of
+    // the rest, scaled to SI): with few poses the residuals alone say little.
+    const double scale = best->model.M.diagonal().cwiseAbs().mean();
+    double per_residual = 0;
+    for (const auto& iv : best_intervals)
+      per_residual += o.samples_per_pose > 0 ? 1.0 : 1.0 / static_cast<double>(iv.size());
+    per_residual /= static_cast<double>(best_intervals.size());
+    const double floor2 = scale * scale * sum.rest_variance_norm / std::sqrt(3.0) * per_residual;
+    const auto m = static_cast<double>(best->lm.residuals);
+    const double res2 = m > 9 ? 2 * best->lm.cost / (m - 9) : 0.0;
+    const Eigen::MatrixXd C = covariance(best->lm.JtJ, std::max(res2, floor2));
+    const Eigen::VectorXd sd = sigma_of(
+        [](const Eigen::VectorXd& p) {
+          const Eigen::Matrix3d U = upper_from(p);
+          Eigen::VectorXd f(9);
+          f << U(0, 1) / U(1, 1), U(0, 2) / U(2, 2), U(1, 2) / U(2, 2), std::log(std::abs(U(0, 0))),
+              std::log(std::abs(U(1, 1))), std::log(std::abs(U(2, 2))), -U * p.segment<3>(6);
+          return f;
+        },
+        best->lm.x, C);
+    const int pair[3][2] = {{0, 1}, {0, 2}, {1, 2}};
+    for (int k = 0; k < 3; ++k)
+      if (sd[k] > kMisalignSigmaLimitRad)
+        sum.warnings.push_back(fmt::format("{}: {}-{} misalignment not determined (sigma {}): add poses with gravity "
+                                           "between +{} and +{}",
+                                           o.accel_name, kAxis[pair[k][0]], kAxis[pair[k][1]], mrad_text(sd[k]),
+                                           kAxis[pair[k][0]], kAxis[pair[k][1]]));
+    for (int i = 0; i < 3; ++i) {
+      if (sd[3 + i] > kScaleSigmaLimitRel)
+        sum.warnings.push_back(fmt::format("{}: {} scale not determined (sigma {:.3g} %): add poses with gravity "
+                                           "along +{} and -{}",
+                                           o.accel_name, kAxis[i], 100 * sd[3 + i], kAxis[i], kAxis[i]));
+      if (sd[6 + i] > kOffsetSigmaLimitM_s2)
+        sum.warnings.push_back(fmt::format("{}: {} offset not determined (sigma {:.3g} m/s^2): add poses with gravity "
+                                           "along +{} and -{}",
+                                           o.accel_name, kAxis[i], sd[6 + i], kAxis[i], kAxis[i]));
+    }
+  }
   out.calibration.gravity_m_s2 = o.gravity_m_s2;
   out.calibration.sensors[o.accel_name] = acc;
   bool converged = best->lm.converged;
@@ -550,6 +698,19 @@ Result<StaticCalibrationResult> calibrate_static(const ImuSeries& series, const 
         });
         if (gyr.extra["stddev"].empty()) gyr.extra.erase("stddev");
         gyr.extra["triad_form"] = triad_json(gyr.map, "counts");
+        if (const auto m = static_cast<double>(lm.residuals); m > static_cast<double>(np)) {
+          // A column of M_g multiplies one raw axis: only turns about that axis fix it.
+          const Eigen::MatrixXd C = covariance(lm.JtJ, 2 * lm.cost / (m - np));
+          const double scale = M.diagonal().cwiseAbs().mean();
+          for (int j = 0; j < 3; ++j) {
+            double worst = 0;
+            for (int i = 0; i < 3; ++i) worst = std::max(worst, std::sqrt(std::max(C(3 * i + j, 3 * i + j), 0.0)));
+            if (worst > kGyroColumnSigmaLimitRel * scale)
+              sum.warnings.push_back(fmt::format("{}: turns about {} not determined (sigma {:.3g} % of the scale): turn "
+                                                 "the IMU about {} between poses",
+                                                 o.gyro_name, kAxis[j], 100 * worst / scale, kAxis[j]));
+          }
+        }
         out.calibration.sensors[o.gyro_name] = gyr;
         if (!lm.converged) {
           sum.warnings.push_back("the gyroscope fit did not converge");
@@ -563,7 +724,8 @@ Result<StaticCalibrationResult> calibrate_static(const ImuSeries& series, const 
   info["method"] = "static-multi-position";
   info["poses"] = sum.poses.size();
   info["window_s"] = o.detector.window_s;
-  info["init_rest_s"] = o.detector.init_rest_s;
+  info["init_rest_s"] = sum.init_rest_s;
+  info["init_rest_detected"] = sum.init_rest_detected;
   info["threshold_factor"] = sum.threshold_factor;
   info["accel_rms_m_s2"] = sum.accel_rms_m_s2;
   if (sum.gyro_fitted) {
@@ -571,6 +733,18 @@ Result<StaticCalibrationResult> calibrate_static(const ImuSeries& series, const 
     info["gyro_direction_rms_rad"] = sum.gyro_rms_rad;
   }
   out.calibration.extra["static_calibration"] = info.dump();
+  {
+    const auto& f = o.detector.threshold_factors;
+    sum.options_used = fmt::format(
+        "initial rest {:.1f} s ({}), variance window {:g} s, threshold {:g}·σ²_rest (of {:g}..{:g}), poses of "
+        "{:g} s or more: {} (at least {}), {}, gyro bias {}, gravity {:g} m/s^2",
+        sum.init_rest_s, sum.init_rest_detected ? "detected" : "given", o.detector.window_s, sum.threshold_factor,
+        *std::min_element(f.begin(), f.end()), *std::max_element(f.begin(), f.end()), o.detector.min_pose_s,
+        sum.poses.size(), o.min_poses,
+        o.samples_per_pose > 0 ? fmt::format("{} central samples per pose", o.samples_per_pose)
+                               : std::string("one mean per pose"),
+        to_string(o.gyro_bias), o.gravity_m_s2);
+  }
   sum.termination = converged ? Termination::converged : Termination::max_iterations;
   sum.message = converged ? "converged" : "did not converge";
   sum.calibration = out.calibration;

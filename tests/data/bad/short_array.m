@@ -1,0 +1,5 @@
+% seed log, cut short
+t = [0; 0.004; 0.008; 0.012];
+x_angle_meas = [0; 1; 2; 3];
+y_angle_meas = [0; 0; 0];
+IMU_Gyr1 = [1 2 3; 4 5 6; 7 8 9; 1 2 3];
