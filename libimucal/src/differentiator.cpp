@@ -2,6 +2,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <imucal/differentiator.hpp>
 #include <stdexcept>
 
@@ -64,15 +65,18 @@ Eigen::MatrixXd centred_weights(int m, int order) {
 }
 
 // One pass: for every sample the chosen derivative(s) from a window of half-width m.
-void pass(std::span<const double> t, std::span<const double> x, int m, int order, bool uniform, double dt,
-          std::vector<double>* value, std::vector<double>* rate, std::vector<double>* accel) {
+// `off_grid`: empty when every sample is on the grid, else its prefix count of steps
+// off the grid (off_grid[i] counts the steps up to sample i), so that a window of a
+// log with gaps still takes the fast path where it holds no gap.
+void pass(std::span<const double> t, std::span<const double> x, int m, int order,
+          const std::vector<std::uint32_t>& off_grid, double dt, std::vector<double>* value,
+          std::vector<double>* rate, std::vector<double>* accel) {
   const std::size_t n = x.size();
-  Eigen::MatrixXd W;
-  if (uniform) W = centred_weights(m, order);
+  const Eigen::MatrixXd W = centred_weights(m, order);
   const double h = m * dt;
   for (std::size_t i = 0; i < n; ++i) {
     const bool interior = i >= static_cast<std::size_t>(m) && i + m < n;
-    if (uniform && interior) {
+    if (interior && (off_grid.empty() || off_grid[i + m] == off_grid[i - m])) {
       double c0 = 0, c1 = 0, c2 = 0;
       const double* xs = x.data() + (i - m);
       for (int k = 0; k < 2 * m + 1; ++k) {
@@ -175,14 +179,22 @@ Derivatives smooth_derivatives(std::span<const double> t, std::span<const double
   for (std::size_t i = 0; i < n && uniform; ++i)
     uniform = std::abs(t[i] - (t[0] + static_cast<double>(i) * dt)) <= 1e-3 * dt;
 
+  // Else (a time base with gaps, or jittered stamps): per window, from the steps.
+  std::vector<std::uint32_t> off_grid;
+  if (!uniform) {
+    off_grid.assign(n, 0);
+    for (std::size_t i = 1; i < n; ++i)
+      off_grid[i] = off_grid[i - 1] + (std::abs(t[i] - t[i - 1] - dt) > 1e-5 * dt ? 1 : 0);
+  }
+
   Derivatives d;
   d.value.resize(n);
   d.rate.resize(n);
   d.accel.resize(n);
   const int m1 = half_width(options.rate_window_s, dt, options.order, n);
   const int m2 = half_width(options.accel_window_s, dt, options.order, n);
-  pass(t, x, m1, options.order, uniform, dt, &d.value, &d.rate, m1 == m2 ? &d.accel : nullptr);
-  if (m1 != m2) pass(t, x, m2, options.order, uniform, dt, nullptr, nullptr, &d.accel);
+  pass(t, x, m1, options.order, off_grid, dt, &d.value, &d.rate, m1 == m2 ? &d.accel : nullptr);
+  if (m1 != m2) pass(t, x, m2, options.order, off_grid, dt, nullptr, nullptr, &d.accel);
   return d;
 }
 

@@ -1,5 +1,6 @@
 #include <cmath>
 #include <imucal/reference.hpp>
+#include <imucal/time_base.hpp>
 
 namespace imucal {
 
@@ -27,7 +28,9 @@ Result<Motion> reference_motion(const RunLog& log, const ReferenceOptions& optio
   for (auto name : needed)
     if (!log.has(name)) return fail(Errc::invalid_data, "the log has no column '" + std::string(name) + "'");
 
-  const auto& t = log.at("t");
+  auto tb = time_base(log);  // the rows' sample instants (time_base.hpp)
+  if (!tb) return std::unexpected(tb.error());
+  const auto& t = tb->instant_s;
   const auto& ax = log.at("x_angle_meas");
   const auto& ay = log.at("y_angle_meas");
   const RunLog::Column* wx = servo ? &log.at("x_w_meas") : nullptr;
@@ -42,9 +45,6 @@ Result<Motion> reference_motion(const RunLog& log, const ReferenceOptions& optio
   for (std::size_t i = 0; i < log.rows(); ++i) {
     if (!std::isfinite(t[i]) || !std::isfinite(ax[i]) || !std::isfinite(ay[i])) continue;
     if (servo && (!std::isfinite((*wx)[i]) || !std::isfinite((*wy)[i]))) continue;
-    if (!m.t_s.empty() && !(t[i] > m.t_s.back()))
-      return fail(Errc::invalid_data, "time does not increase at row " + std::to_string(i + 1) + " (t = " +
-                                          std::to_string(t[i]) + " s)");
     m.t_s.push_back(t[i]);
     m.row.push_back(i);
     outer_rad.push_back(ax[i]);  // deg until unwrapped below

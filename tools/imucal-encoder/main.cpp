@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <imucal/encoder_lut.hpp>
 #include <imucal/run_log.hpp>
+#include <imucal/time_base.hpp>
 #include <limits>
 #include <optional>
 #include <string>
@@ -91,6 +92,15 @@ int main(int argc, char** argv) {
     return runtime_error({imucal::Errc::invalid_data,
                           fmt::format("the log has no '{}' column", t ? angle_column : std::string("t")),
                           run_path});
+
+  // The rows' sample instants (receive stamps that jitter or repeat are put on their grid).
+  auto time_base = imucal::time_base(*log);
+  if (!time_base) {
+    imucal::Error e = time_base.error();
+    e.file = run_path;
+    return runtime_error(e);
+  }
+  t = &time_base->instant_s;
 
   if (!(from_s < to_s)) return usage_error("--from-s must be below --to-s");
   std::vector<double> t_cut, angle_cut;

@@ -10,6 +10,7 @@
 #include <imucal/fit.hpp>
 #include <imucal/mag_fit.hpp>
 #include <imucal/run_log.hpp>
+#include <imucal/time_base.hpp>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -104,6 +105,7 @@ int run_fit(const Args& a) {
     return cli::kUsage;
   }
   std::vector<imucal::RunLog> logs;
+  std::vector<imucal::TimeBase> time_bases;
   for (const auto& path : a.logs) {
     imucal::ReadLogReport report;
     auto log = read_gimbal_run(path, &report);
@@ -115,6 +117,16 @@ int run_fit(const Args& a) {
       for (const auto& w : report.warnings) fmt::print(stderr, "imucal-fit: warning: {}\n", w);
     if (!a.quiet)
       fmt::print(stderr, "imucal-fit: {}: {} rows, sensors: {}\n", path, log->rows(), fmt::join(log->sensors(), " "));
+    auto tb = imucal::time_base(*log);
+    if (!tb) {
+      fmt::print(stderr, "imucal-fit: {}: {}\n", path, tb.error().what());
+      return cli::kRuntimeFailure;
+    }
+    if (!a.quiet) {
+      fmt::print(stderr, "imucal-fit: {}\n", tb->describe());
+      for (const auto& w : tb->warnings) fmt::print(stderr, "imucal-fit: warning: {}: {}\n", path, w);
+    }
+    time_bases.push_back(std::move(*tb));
     logs.push_back(std::move(*log));
   }
 
@@ -123,6 +135,7 @@ int run_fit(const Args& a) {
     fmt::print(stderr, "imucal-fit: {}\n", result.error().what());
     return cli::kRuntimeFailure;
   }
+  imucal::record_time_bases(result->calibration, time_bases);
   const auto& summary = result->summary;
   if (!a.quiet) {
     fmt::print(stderr, "imucal-fit: {}\n", summary.brief());

@@ -306,6 +306,7 @@ Result<FitResult> fit_calibration(std::span<const RunLog> logs, const FitOptions
   const auto sel = detail::selection_options(o, detail::time_offset_edge_s(o), o.matched_filter);
   std::vector<detail::LogSamples> samples;
   std::vector<std::size_t> counts(names.size(), 0);
+  std::vector<detail::SensorTally> tallies(names.size());
   for (std::size_t L = 0; L < logs.size(); ++L) {
     const std::string where = logs.size() > 1 ? fmt::format("log {}: ", L + 1) : "";
     for (const auto& n : names)
@@ -325,12 +326,12 @@ Result<FitResult> fit_calibration(std::span<const RunLog> logs, const FitOptions
     base.index_jumps += c.index_jumps;
     base.saturated += c.saturated;
     base.settling += c.settling;
-    for (std::size_t i = 0; i < names.size(); ++i) counts[i] += s->count[i];
+    for (std::size_t i = 0; i < names.size(); ++i) counts[i] += s->count[i], tallies[i] += c.per_sensor[i];
     samples.push_back(std::move(*s));
   }
   for (std::size_t i = 0; i < names.size(); ++i)
     if (counts[i] < 100)
-      return fail(Errc::invalid_data, fmt::format("{}: only {} usable samples (need at least 100)", names[i], counts[i]));
+      return fail(Errc::invalid_data, detail::too_few_samples(names[i], counts[i], 100, tallies[i]));
   if (o.terms.temperature)
     if (auto t = detail::check_temperature_spread(samples, names, o.terms); !t) return std::unexpected(t.error());
   if (base.index_jumps)

@@ -5,12 +5,39 @@
 #include <limits>
 
 #include <imucal/differentiator.hpp>
+#include <imucal/time_base.hpp>
 
 namespace imucal::detail {
 
 std::pair<double, double> raw_limits(SensorKind kind) {
   if (kind == SensorKind::mag) return {-2048.0, 2047.0};  // HMC5883L 12-bit
   return {-32768.0, 32767.0};
+}
+
+SensorTally& SensorTally::operator+=(const SensorTally& o) {
+  rows += o.rows, repeated += o.repeated, saturated += o.saturated;
+  settling += o.settling, ends += o.ends, filter += o.filter;
+  return *this;
+}
+
+std::string too_few_samples(std::string_view sensor, std::size_t usable, std::size_t needed,
+                            const SensorTally& t) {
+  std::string s = std::string(sensor) + ": " + std::to_string(usable) + " of " + std::to_string(t.rows) +
+                  " samples usable (need at least " + std::to_string(needed) + ")";
+  const std::pair<std::size_t, const char*> rules[] = {
+      {t.filter,
+       "the matched filter's window needs its rows on the time base's grid, without repeated IMU samples and gaps "
+       "(--no-matched-filter relaxes it)"},
+      {t.ends, "the run's ends (--trim and the time offset's search range --tau-bound-ms) removed them"},
+      {t.settling, "the settling time after reference changes (--settle-ms) removed them"},
+      {t.saturated, "their axes sit at the sensor's integer limit (saturated)"},
+      {t.repeated, "imu_data_index repeats on them (no new IMU sample)"},
+  };
+  const auto* worst = &rules[0];
+  for (const auto& r : rules)
+    if (r.first > worst->first) worst = &r;
+  if (worst->first == 0) return s;
+  return s + ": " + std::to_string(worst->first) + " dropped because " + worst->second;
 }
 
 Result<LogSamples> select_samples(const RunLog& log, const std::vector<std::string>& sensors,
@@ -64,15 +91,18 @@ Result<LogSamples> select_samples(const RunLog& log, const std::vector<std::stri
   // Every row's raw value per sensor, NaN where it is missing or saturated.
   const double nan = std::numeric_limits<double>::quiet_NaN();
   std::vector<std::vector<Eigen::Vector3d>> raw(ns, std::vector<Eigen::Vector3d>(m.size()));
+  std::vector<std::vector<char>> present(ns, std::vector<char>(m.size(), 0)), clipped = present;
   for (std::size_t k = 0; k < m.size(); ++k) {
     const std::size_t r = m.row[k];
     for (std::size_t s = 0; s < ns; ++s) {
       Eigen::Vector3d y((*cols[3 * s])[r], (*cols[3 * s + 1])[r], (*cols[3 * s + 2])[r]);
+      present[s][k] = y.allFinite();
       if (!y.allFinite()) {
         y.setConstant(nan);
       } else if (o.exclude_saturated &&
                  ((y.array() <= limits[s].first).any() || (y.array() >= limits[s].second).any())) {
         if (fresh[k] && m.t_s[k] >= t_lo && m.t_s[k] <= t_hi) ++counts.saturated;
+        clipped[s][k] = 1;
         y.setConstant(nan);
       }
       raw[s][k] = y;
@@ -83,27 +113,34 @@ Result<LogSamples> select_samples(const RunLog& log, const std::vector<std::stri
   std::vector<std::vector<Eigen::Vector3d>> unfiltered;
   if (o.matched_filter && m.size() > 2) {
     const EffectiveKernels ek = effective_kernels(m.t_s, reference.differentiator);
-    const double dt = ek.dt_s;
     out.accel_kernel = ek.accel;
     for (std::size_t s = 0; s < ns; ++s) {
       const SensorKind kind = find_sensor(sensors[s])->kind;
       if (kind == SensorKind::accel) kernel[s] = ek.accel;
       else if (kind == SensorKind::gyro && reference.rate_source == RateSource::encoder) kernel[s] = ek.rate;
     }
-    // A window is usable when its rows sit on the uniform grid (5 % of a step).
-    const auto on_grid = [&](std::size_t k, int half) {
-      if (k < static_cast<std::size_t>(half) || k + half >= m.size()) return false;
-      for (int j = -half; j <= half; ++j)
-        if (std::abs(m.t_s[k + j] - m.t_s[k] - j * dt) > 0.05 * dt) return false;
-      return true;
-    };
+    // The taps run over consecutive rows, as the engine filters the reference
+    // (filter_accel_reference), so both sides hold the same smoothing. A window may
+    // span up to kMaxMissing grid points without a row (lost rows: the window is
+    // that much wider on both sides), else it is not used; the time base's grid says
+    // where rows are missing. Rows repeating the previous IMU sample end it.
+    std::vector<std::int64_t> g(m.size());
+    const auto tb = time_base(log);  // as reference_motion() found it
+    if (!tb) return std::unexpected(tb.error());
+    for (std::size_t k = 0; k < m.size(); ++k) g[k] = tb->grid[m.row[k]];
+    constexpr std::int64_t kMaxMissing = 2;
     unfiltered = raw;
     for (std::size_t s = 0; s < ns; ++s) {
       if (kernel[s].empty()) continue;
       const int half = static_cast<int>(kernel[s].size() / 2);
       std::vector<Eigen::Vector3d> f(m.size(), Eigen::Vector3d::Constant(nan));
       for (std::size_t k = 0; k < m.size(); ++k) {
-        if (!raw[s][k].allFinite() || !on_grid(k, half)) continue;
+        if (!raw[s][k].allFinite()) continue;
+        if (k < static_cast<std::size_t>(half) || k + half >= m.size()) continue;
+        if (g[k + half] - g[k - half] - 2 * half > kMaxMissing) {
+          ++counts.filter_gaps;
+          continue;
+        }
         Eigen::Vector3d acc = Eigen::Vector3d::Zero();
         bool ok = true;
         for (int j = -half; j <= half && ok; ++j) {
@@ -115,6 +152,20 @@ Result<LogSamples> select_samples(const RunLog& log, const std::vector<std::stri
         else ++counts.filter_gaps;
       }
       raw[s] = std::move(f);
+    }
+  }
+
+  counts.per_sensor.assign(ns, {});
+  for (std::size_t s = 0; s < ns; ++s) {
+    SensorTally& c = counts.per_sensor[s];
+    for (std::size_t k = 0; k < m.size(); ++k) {
+      if (!present[s][k]) continue;
+      ++c.rows;
+      if (repeated[k]) ++c.repeated;
+      else if (clipped[s][k]) ++c.saturated;
+      else if (!fresh[k]) ++c.settling;
+      else if (m.t_s[k] < t_lo || m.t_s[k] > t_hi) ++c.ends;
+      else if (!raw[s][k].allFinite()) ++c.filter;
     }
   }
 

@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <imucal/error.hpp>
@@ -41,10 +42,23 @@ SelectionOptions selection_options(const Options& o, double edge_s, bool matched
   return sel;
 }
 
+// Per sensor: the rows that carry its sample, and which selection rule removed them
+// (the first that applies, in this order).
+struct SensorTally {
+  std::size_t rows = 0, repeated = 0, saturated = 0, settling = 0, ends = 0, filter = 0;
+  SensorTally& operator+=(const SensorTally& o);
+};
+
 struct SelectionCounts {
   std::size_t repeated_rows = 0, index_jumps = 0, saturated = 0, settling = 0;
   std::size_t filter_gaps = 0;  // samples whose filter window met a gap or an excluded sample
+  std::vector<SensorTally> per_sensor;  // in the order of the sensors selected
 };
+
+// "acc1: 12 of 41800 samples usable (need at least 100): the matched filter's window
+// ... dropped 41788 (--no-matched-filter relaxes it)": names the rule that removed most.
+std::string too_few_samples(std::string_view sensor, std::size_t usable, std::size_t needed,
+                            const SensorTally& tally);
 
 // One log's samples: the motion, the rows used by any sensor (motion indices) and,
 // per sensor, the raw value per used row (NaN where that sensor's sample is excluded).

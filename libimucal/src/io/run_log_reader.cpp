@@ -9,6 +9,7 @@
 #include <unordered_map>
 
 #include <imucal/run_log.hpp>
+#include <imucal/time_base.hpp>
 
 #include "file_io.hpp"
 #include "run_log_text.hpp"
@@ -275,11 +276,12 @@ Result<RunLog> Reader::run() {
       return error(line.number, std::move(message_));
     }
     if (t_col < n && !std::isnan(row_[t_col])) {
-      if (!(row_[t_col] > last_t))
-        return error(line.number, "column " + std::to_string(t_col + 1) + " (t): time must increase, got " +
+      if (row_[t_col] < last_t - kTimeBackstepToleranceS)
+        return error(line.number, "column " + std::to_string(t_col + 1) + " (t): time goes back, got " +
                                       number_text(row_[t_col]) + " s after " + number_text(last_t) +
-                                      " s on line " + std::to_string(last_t_line));
-      last_t = row_[t_col];
+                                      " s on line " + std::to_string(last_t_line) +
+                                      " (t must not decrease; repeated stamps are fine)");
+      last_t = std::max(last_t, row_[t_col]);
       last_t_line = line.number;
     }
     for (std::size_t c = 0; c < n; ++c) data_[c].push_back(row_[c]);

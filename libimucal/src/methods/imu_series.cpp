@@ -3,6 +3,7 @@
 #include <cmath>
 #include <imucal/imu_series.hpp>
 #include <imucal/sensors.hpp>
+#include <imucal/time_base.hpp>
 
 #include "../io/file_io.hpp"
 
@@ -178,17 +179,17 @@ Result<ImuSeries> imu_series_from_log(const RunLog& log, std::string_view accel,
     if (!gg) return std::unexpected(gg.error());
     g = *gg;
   }
-  const auto& t = log.at("t");
+  auto tb = time_base(log);
+  if (!tb) return std::unexpected(tb.error());
+  const auto& t = tb->instant_s;  // NaN for duplicated rows
   const RunLog::Column* index = log.find("imu_data_index");
   ImuSeries s;
   for (std::size_t i = 0; i < log.rows(); ++i) {
-    if (index && i > 0 && (*index)[i] == (*index)[i - 1]) continue;
+    if (index && i > 0 && (*index)[i] == (*index)[i - 1]) continue;  // no new IMU sample
     const Eigen::Vector3d va((*a[0])[i], (*a[1])[i], (*a[2])[i]);
     Eigen::Vector3d vg = Eigen::Vector3d::Zero();
     if (g[0]) vg = Eigen::Vector3d((*g[0])[i], (*g[1])[i], (*g[2])[i]);
     if (!std::isfinite(t[i]) || !va.allFinite() || !vg.allFinite()) continue;
-    if (!s.t_s.empty() && !(t[i] > s.t_s.back()))
-      return fail(Errc::invalid_data, "time does not increase at row " + std::to_string(i + 1));
     s.t_s.push_back(t[i]);
     s.accel_counts.push_back(va);
     if (g[0]) s.gyro_counts.push_back(vg);
