@@ -125,8 +125,10 @@ TEST(MatlabLog, RefusalsNameTheLine) {
             "bad.m:2: x_angle_meas is 1x2, expected 3x1 (N = 3, the rows of t)");
   EXPECT_EQ(error_of("t = [0 1 2];\nx_angle_meas = [0 1 Inf];\ny_angle_meas = [0 0 0];\n"),
             "bad.m:2: x_angle_meas: Inf is not a value a run log can hold (NaN marks a missing one)");
-  EXPECT_EQ(error_of("t = [0\n1\n1\n];\nx_angle_meas = [0 1 2];\ny_angle_meas = [0 0 0];\n"),
-            "bad.m:3: t(3): time must increase, got 1 s after 1 s at t(2)");
+  // Repeated stamps (the seed's lumps) are read; a step back beyond jitter is not.
+  EXPECT_EQ(error_of("t = [0\n1\n1\n];\nx_angle_meas = [0 1 2];\ny_angle_meas = [0 0 0];\n"), "(accepted)");
+  EXPECT_EQ(error_of("t = [0\n1\n0.5\n];\nx_angle_meas = [0 1 2];\ny_angle_meas = [0 0 0];\n"),
+            "bad.m:3: t(3): time goes back, got 0.5 s after 1 s at t(2) (t must not decrease; repeated stamps are fine)");
   EXPECT_EQ(error_of("t = [0 1 2];\ny_angle_meas = [0 0 0];\n"),
             "bad.m: no column 'x_angle_meas' in the file (needed: t, x_angle_meas, y_angle_meas; the file has: t, "
             "y_angle_meas)");

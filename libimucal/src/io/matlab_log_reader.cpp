@@ -13,6 +13,8 @@
 #include <limits>
 #include <map>
 
+#include <imucal/time_base.hpp>
+
 #include "column_map.hpp"
 #include "matlab_arrays.hpp"
 #include "run_log_text.hpp"
@@ -1165,15 +1167,19 @@ Result<RunLog> parse_matlab_log(std::string_view text, std::string_view name, co
       for (std::size_t i = 0; i < t.size(); ++i) {
         if (std::isnan(t[i])) continue;
         const std::size_t at = i < t_lines.size() ? t_lines[i] : 0;
-        if (!(t[i] > last)) {
+        // As the CSV reader: receive stamps repeat and may step back by jitter.
+        if (t[i] < last - kTimeBackstepToleranceS) {
           std::string now, before;
           append_number(now, t[i]);
           append_number(before, last);
-          return error(at, "t(" + std::to_string(i + 1) + "): time must increase, got " + now + " s after " +
-                               before + " s at t(" + std::to_string(last_i + 1) + ")");
+          return error(at, "t(" + std::to_string(i + 1) + "): time goes back, got " + now + " s after " + before +
+                               " s at t(" + std::to_string(last_i + 1) +
+                               ") (t must not decrease; repeated stamps are fine)");
         }
-        last = t[i];
-        last_i = i;
+        if (t[i] >= last) {
+          last = t[i];
+          last_i = i;
+        }
       }
     }
   }
