@@ -1,7 +1,9 @@
 // Full calibration fit: 4 sensors, affine, τ, lever arms, base tilt and standard
-// deviations, on synthetic 250 Hz logs of 30 s … 600 s (generated once, not timed).
+// deviations, on synthetic 250 Hz logs of 30 s … 600 s (generated once, not timed;
+// 0.15° once-per-revolution encoder errors). BM_FitAffine is the default fit, with the
+// automatic encoder self-calibration; BM_FitNoSelfCal turns it off, BM_FitK3 forces K = 3.
 //   build/bin/bench-fit --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
-// Targets (issue 3): 60 s in ≤ 50 ms, 600 s in ≤ 0.5 s on one core; cost linear in length.
+// The whole process from CSV (parse included): bench/fit_process.sh.
 
 #include <benchmark/benchmark.h>
 
@@ -43,6 +45,16 @@ void run(benchmark::State& state, const imucal::FitOptions& o) {
 }
 
 void BM_FitAffine(benchmark::State& state) { run(state, imucal::FitOptions{}); }
+void BM_FitNoSelfCal(benchmark::State& state) {
+  imucal::FitOptions o;
+  o.encoder_harmonics = 0;
+  run(state, o);
+}
+void BM_FitK3(benchmark::State& state) {
+  imucal::FitOptions o;
+  o.encoder_harmonics = 3;
+  run(state, o);
+}
 void BM_FitAffineNoStddev(benchmark::State& state) {
   imucal::FitOptions o;
   o.compute_stddev = false;
@@ -62,6 +74,8 @@ void BM_FitSeed1(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_FitAffine)->Arg(30)->Arg(60)->Arg(120)->Arg(300)->Arg(600)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FitNoSelfCal)->Arg(60)->Arg(600)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FitK3)->Arg(60)->Arg(600)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FitAffineNoStddev)->Arg(60)->Arg(600)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FitAffineHuber)->Arg(60)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FitSeed1)->Arg(60)->Unit(benchmark::kMillisecond);

@@ -62,9 +62,12 @@ TEST(EncoderCompensation, TableMakesA2DegreeRunAsAccurateAsAPerfectEncoder) {
   const SyntheticOptions bad_options = calibration_run(seed, true);
   const SyntheticRun bad = generate_synthetic_run(bad_options);
 
-  const auto clean_fit = fit_calibration(clean.log);
-  const auto raw_fit = fit_calibration(bad.log);
-  FitOptions with_tables;
+  // The table's effect alone: no self-calibration (the default would remove the error).
+  FitOptions plain;
+  plain.encoder_harmonics = 0;
+  const auto clean_fit = fit_calibration(clean.log, plain);
+  const auto raw_fit = fit_calibration(bad.log, plain);
+  FitOptions with_tables = plain;
   with_tables.reference.encoder_lut_x = table_from_constant_rate_run(bad_options.encoder_x, bad_options.encoder_y, true);
   with_tables.reference.encoder_lut_y = table_from_constant_rate_run(bad_options.encoder_x, bad_options.encoder_y, false);
   const auto lut_fit = fit_calibration(bad.log, with_tables);

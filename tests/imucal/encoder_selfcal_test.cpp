@@ -9,6 +9,7 @@
 #include <imucal/encoder_lut.hpp>
 #include <imucal/fit.hpp>
 #include <imucal/synthetic.hpp>
+#include <imucal/validation.hpp>
 
 #include "encoder_error_runs.hpp"
 
@@ -68,8 +69,11 @@ TEST(EncoderSelfCal, TwoDegreeRunIsAsAccurateAsAPerfectEncoder) {
   test::add_two_degree_encoder_error(bad_options);
   const SyntheticRun bad = generate_synthetic_run(bad_options);
 
-  const auto clean_fit = fit_calibration(clean.log);
-  const auto plain_fit = fit_calibration(bad.log);
+  // The plain fits, without self-calibration (the default chooses it automatically).
+  FitOptions plain;
+  plain.encoder_harmonics = 0;
+  const auto clean_fit = fit_calibration(clean.log, plain);
+  const auto plain_fit = fit_calibration(bad.log, plain);
   FitOptions selfcal;
   selfcal.encoder_harmonics = 3;
   const auto self_fit = fit_calibration(bad.log, selfcal);
@@ -112,14 +116,110 @@ TEST(EncoderSelfCal, TwoDegreeRunIsAsAccurateAsAPerfectEncoder) {
   EXPECT_TRUE(self_fit->calibration.extra.contains("encoder_harmonics"));
 }
 
-TEST(EncoderSelfCal, OffByDefaultAndRefusesServoRatesOrTooManyHarmonics) {
+TEST(EncoderSelfCal, AutomaticByDefaultAndRefusesServoRatesOrTooManyHarmonics) {
   FitOptions o;
-  EXPECT_EQ(o.encoder_harmonics, 0);
+  EXPECT_EQ(o.encoder_harmonics, FitOptions::kAutoEncoderHarmonics);
+  EXPECT_TRUE(o.validate().empty());
   o.encoder_harmonics = 17;
+  EXPECT_FALSE(o.validate().empty());
+  o.encoder_harmonics = -2;
   EXPECT_FALSE(o.validate().empty());
   o.encoder_harmonics = 3;
   o.reference.rate_source = RateSource::servo;
   EXPECT_FALSE(o.validate().empty());
+  // Automatic: with the servos' rates there is nothing to self-calibrate; not an error.
+  o.encoder_harmonics = FitOptions::kAutoEncoderHarmonics;
+  EXPECT_TRUE(o.validate().empty());
+}
+
+// Acceptance: a run simulated independently of the tests above (other seed, other
+// truth, other phases of a 2° error), fitted with no option at all.
+TEST(EncoderSelfCal, DefaultFitOfATwoDegreeRunChoosesTheOrdersAndMeetsTheAcceptance) {
+  SyntheticOptions so = test::encoder_run_options(21, 90.0);
+  so.encoder_x = test::two_degree_encoder(2.4);
+  so.encoder_y = test::two_degree_encoder(0.8);
+  const SyntheticRun run = generate_synthetic_run(so);
+  const auto fit = fit_calibration(run.log);
+  ASSERT_TRUE(fit) << fit.error().what();
+  ASSERT_TRUE(fit->summary.usable()) << fit->summary.message;
+  std::cout << fit->summary.encoder_choice << "\n" << encoder_harmonics_table(fit->summary);
+  // The error has three harmonics (and, read in the reading, a little of e·e' above them).
+  EXPECT_GE(fit->summary.encoder_orders, 3);
+  EXPECT_NE(fit->summary.encoder_choice.find("chosen automatically"), std::string::npos);
+  ASSERT_EQ(fit->summary.encoder.size(), 2u);
+  double scale_ppm = 0, mis_mrad = 0, arm_mm = 0;
+  for (const auto& [name, c] : fit->calibration.sensors) {
+    if (c.kind != SensorKind::accel) continue;
+    const auto& t = run.truth.sensors.at(name);
+    const AffineError e = compare(c.map, t.map);
+    scale_ppm = std::max(scale_ppm, e.max_scale_ppm());
+    mis_mrad = std::max(mis_mrad, e.max_misalign_rad() * 1e3);
+    arm_mm = std::max(arm_mm, (*c.lever_arm_m - *t.lever_arm_m).cwiseAbs().maxCoeff() * 1e3);
+  }
+  std::cout << "accelerometers, worst: scale " << scale_ppm << " ppm, misalignment " << mis_mrad
+            << " mrad, lever arm " << arm_mm << " mm\n";
+  EXPECT_LE(scale_ppm, 300.0);
+  EXPECT_LE(mis_mrad, 0.2);
+  EXPECT_LE(arm_mm, 0.3);
+}
+
+// On a perfect encoder the automatic choice finds nothing worth fitting and the
+// result is the plain fit's.
+TEST(EncoderSelfCal, DefaultFitOfAPerfectEncoderKeepsThePlainResult) {
+  const SyntheticRun run = generate_synthetic_run(test::encoder_run_options(kSeed, kDurationS));
+  FitOptions plain;
+  plain.encoder_harmonics = 0;
+  const auto a = fit_calibration(run.log);
+  const auto p = fit_calibration(run.log, plain);
+  ASSERT_TRUE(a && p);
+  std::cout << a->summary.encoder_choice << "\n";
+  EXPECT_LE(a->summary.encoder_orders, 1);
+  const Worst wa = worst_errors(a->calibration, run.truth), wp = worst_errors(p->calibration, run.truth);
+  std::cout << "automatic: " << wa << "\nplain: " << wp << "\n";
+  // Not harmed: within 10 % of the plain fit (or within its noise floor of 20 ppm / 0.02 mrad).
+  EXPECT_LE(wa.gyro_scale_ppm, 1.1 * wp.gyro_scale_ppm + 20);
+  EXPECT_LE(wa.accel_scale_ppm, 1.1 * wp.accel_scale_ppm + 20);
+  EXPECT_LE(wa.gyro_mis_mrad, 1.1 * wp.gyro_mis_mrad + 0.02);
+  EXPECT_LE(wa.accel_mis_mrad, 1.1 * wp.accel_mis_mrad + 0.02);
+}
+
+// validate and apply use the calibration's encoder correction: on a second run of the
+// same IMU and encoders, the self-calibrated calibration scores better with it.
+TEST(EncoderSelfCal, ValidateAppliesTheStoredEncoderCorrection) {
+  SyntheticOptions so = test::encoder_run_options(kSeed, 40.0);
+  test::add_two_degree_encoder_error(so);
+  const SyntheticRun fit_run = generate_synthetic_run(so);
+  so.seed = kSeed + 100;  // new noise and ripple, same truth and encoders
+  const SyntheticRun check_run = generate_synthetic_run(so);
+  FitOptions o;
+  o.encoder_harmonics = 3;
+  const auto fit = fit_calibration(fit_run.log, o);
+  ASSERT_TRUE(fit && fit->summary.usable());
+  ValidationOptions with, without;
+  without.use_encoder_correction = false;
+  const auto vw = validate_calibration(fit->calibration, check_run.log, with);
+  const auto vo = validate_calibration(fit->calibration, check_run.log, without);
+  ASSERT_TRUE(vw && vo) << (vw ? vo.error().what() : vw.error().what());
+  for (const auto& [name, e] : vw->sensors) {
+    const double rms_with = e.errors.rms.norm(), rms_without = vo->sensors.at(name).errors.rms.norm();
+    std::cout << name << ": validation rms " << rms_with << " with the encoder correction, " << rms_without
+              << " without\n";
+    // The 2° error's rate error (−ω·e') is several °/s: far above the gyros' noise.
+    EXPECT_LT(rms_with, 0.8 * rms_without) << name;
+  }
+  // A harmonic series fitted on top of a table the run is not given cannot be applied.
+  Calibration on_table = fit->calibration;
+  std::string h = on_table.extra.at("encoder_harmonics");
+  const std::string given_false = "\"includes_given_table\":false";
+  const auto pos = h.find(given_false);
+  ASSERT_NE(pos, std::string::npos) << h;
+  h.replace(pos, given_false.size(), "\"includes_given_table\":true");
+  on_table.extra["encoder_harmonics"] = h;
+  const auto refused = validate_calibration(on_table, check_run.log);
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.error().message.find("encoder_harmonics.x: the harmonics were fitted on top of an encoder lookup"),
+            std::string::npos)
+      << refused.error().message;
 }
 
 TEST(EncoderSelfCal, AxisThatDoesNotTurnAFullRevolutionIsLeftOutWithAWarning) {

@@ -21,6 +21,8 @@ struct Args {
   std::string calibration, run, output;
   std::vector<std::string> sensors;
   bool quiet = false;
+  std::string encoder_lut_x, encoder_lut_y;
+  bool no_encoder_correction = false;
 };
 
 int run_apply(const Args& a) {
@@ -36,6 +38,8 @@ int run_apply(const Args& a) {
   }
   imucal::ValidationOptions o;
   o.sensors = a.sensors;
+  o.use_encoder_correction = !a.no_encoder_correction;
+  if (const int rc = load_encoder_luts(a.encoder_lut_x, a.encoder_lut_y, o.reference); rc != cli::kOk) return rc;
   if (!a.quiet) o.log = [](std::string_view w) { fmt::print(stderr, "imucal-fit: warning: {}\n", w); };
   auto out = imucal::apply_calibration(*cal, *log, o);
   if (!out) {
@@ -66,6 +70,12 @@ Command add_apply_command(CLI::App& parent) {
   cmd->add_option("--sensors", a->sensors, "Sensors to apply (default: every calibrated gyro and accelerometer)")
       ->delimiter(',')
       ->check(CLI::IsMember({"acc1", "acc2", "gyr1", "gyr2"}));
+  cmd->add_option("--encoder-lut-x", a->encoder_lut_x,
+                  "Encoder table of servo X applied to x_angle_meas first, as in the fit (CSV or .h)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--encoder-lut-y", a->encoder_lut_y, "The same for servo Y")->check(CLI::ExistingFile);
+  cmd->add_flag("--no-encoder-correction", a->no_encoder_correction,
+                "Ignore the calibration's encoder self-calibration (encoder_harmonics)");
   cmd->add_flag("-q,--quiet", a->quiet, "No progress on stderr");
   cmd->footer(
       "Columns: t, x_angle_meas, y_angle_meas, then per sensor <s>_x_<unit> .. (calibrated, frame S) and\n"

@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <functional>
 #include <imucal/calibration.hpp>
+#include <imucal/reference.hpp>
 #include <imucal/run_log.hpp>
 #include <string>
 
@@ -34,5 +35,9 @@ imucal::Result<imucal::RunLog> read_gimbal_run(const std::string& path, imucal::
 // Reads a calibration for validate and apply: its gyroscopes and accelerometers must map
 // into SI (the reference is in SI), else a refusal naming the file and the key.
 imucal::Result<imucal::Calibration> read_si_calibration(const std::string& path);
+
+// Encoder tables (imucal-encoder's CSV or its .h; empty path: none) into the reference
+// options; prints the error and returns its exit code, else cli::kOk.
+int load_encoder_luts(const std::string& x_path, const std::string& y_path, imucal::ReferenceOptions& ref);
 
 }  // namespace imucal_fit

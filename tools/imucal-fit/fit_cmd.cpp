@@ -11,6 +11,7 @@
 #include <imucal/mag_fit.hpp>
 #include <imucal/run_log.hpp>
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -31,7 +32,7 @@ struct Args {
   std::string report;
   std::string truth;
   std::string encoder_lut_x, encoder_lut_y;
-  int encoder_harmonics = 0;
+  std::string encoder_harmonics = "auto";
   std::string encoder_lut_out_x, encoder_lut_out_y;
   double field_ut = 0;
   std::vector<std::string> sensors;
@@ -71,10 +72,12 @@ int run_fit(const Args& a) {
   o.settle_s = a.settle_ms * 1e-3;
   o.compute_stddev = !a.no_stddev;
   o.reference.rate_source = *imucal::parse_rate_source(a.rate_source);
-  o.encoder_harmonics = a.encoder_harmonics;
+  o.encoder_harmonics =
+      a.encoder_harmonics == "auto" ? imucal::FitOptions::kAutoEncoderHarmonics : std::stoi(a.encoder_harmonics);
   if (a.field_ut > 0) o.field_uT = a.field_ut;
-  if ((!a.encoder_lut_out_x.empty() || !a.encoder_lut_out_y.empty()) && a.encoder_harmonics == 0) {
-    fmt::print(stderr, "imucal-fit: --encoder-lut-out-x/-y need --encoder-harmonics K\n");
+  if ((!a.encoder_lut_out_x.empty() || !a.encoder_lut_out_y.empty()) && o.encoder_harmonics == 0) {
+    fmt::print(stderr, "imucal-fit: --encoder-lut-out-x/-y need the encoder self-calibration (--encoder-harmonics "
+                       "auto or K, not 0)\n");
     return cli::kUsage;
   }
   o.reference.differentiator.rate_window_s = a.rate_window_ms * 1e-3;
@@ -87,18 +90,7 @@ int run_fit(const Args& a) {
   o.terms.temperature_reference_c = a.temp_reference_c;
   o.terms.temperature_column = a.temp_column;
   if (a.verbose) o.log = [](std::string_view s) { fmt::print(stderr, "imucal-fit: {}\n", s); };
-  for (auto [path, lut] : {std::pair{&a.encoder_lut_x, &o.reference.encoder_lut_x},
-                           std::pair{&a.encoder_lut_y, &o.reference.encoder_lut_y}}) {
-    if (path->empty()) continue;
-    // The C header imucal-encoder writes for the firmware, or its CSV table.
-    auto table = std::filesystem::path(*path).extension() == ".h" ? imucal::read_lut_c_header(*path)
-                                                                  : imucal::read_lut_csv(*path);
-    if (!table) {
-      fmt::print(stderr, "imucal-fit: {}\n", table.error().what());
-      return cli::kRuntimeFailure;
-    }
-    *lut = std::make_shared<imucal::EncoderLut>(std::move(*table));
-  }
+  if (const int rc = load_encoder_luts(a.encoder_lut_x, a.encoder_lut_y, o.reference); rc != cli::kOk) return rc;
   if (const auto err = o.validate(); !err.empty()) {
     fmt::print(stderr, "imucal-fit: {}\n", err);
     return cli::kUsage;
@@ -207,6 +199,21 @@ imucal::Result<imucal::RunLog> read_gimbal_run(const std::string& path, imucal::
   return log;
 }
 
+int load_encoder_luts(const std::string& x_path, const std::string& y_path, imucal::ReferenceOptions& ref) {
+  for (auto [path, lut] : {std::pair{&x_path, &ref.encoder_lut_x}, std::pair{&y_path, &ref.encoder_lut_y}}) {
+    if (path->empty()) continue;
+    // The C header imucal-encoder writes for the firmware, or its CSV table.
+    auto table = std::filesystem::path(*path).extension() == ".h" ? imucal::read_lut_c_header(*path)
+                                                                  : imucal::read_lut_csv(*path);
+    if (!table) {
+      fmt::print(stderr, "imucal-fit: {}\n", table.error().what());
+      return cli::kRuntimeFailure;
+    }
+    *lut = std::make_shared<imucal::EncoderLut>(std::move(*table));
+  }
+  return cli::kOk;
+}
+
 imucal::Result<imucal::Calibration> read_si_calibration(const std::string& path) {
   auto cal = imucal::read_calibration(path);
   if (!cal) return cal;
@@ -281,9 +288,19 @@ Command add_fit_command(CLI::App& parent) {
       ->check(CLI::ExistingFile);
   fit->add_option("--encoder-harmonics", a->encoder_harmonics,
                   "Self-calibrate the encoders: fit harmonics 1..K of each encoder's periodic error with the "
-                  "sensors (0: off; 3 covers a misaligned magnet)")
+                  "sensors, for every axis that turns a full revolution. auto: K in 0..8 chosen from the data "
+                  "(printed with each harmonic's amplitude); 0: off; K: forced (3 covers a misaligned magnet)")
       ->capture_default_str()
-      ->check(CLI::Range(0, 16));
+      ->check(CLI::Validator(
+          [](std::string& v) -> std::string {
+            if (v == "auto") return {};
+            int k = -1;
+            const auto r = std::from_chars(v.data(), v.data() + v.size(), k);
+            if (r.ec != std::errc() || r.ptr != v.data() + v.size() || k < 0 || k > 16)
+              return "expected auto or an integer in [0, 16], got " + v;
+            return {};
+          },
+          "auto|0..16"));
   fit->add_option("--encoder-lut-out-x", a->encoder_lut_out_x,
                   "With --encoder-harmonics: write servo X's table (CSV, or the firmware header for a .h name)");
   fit->add_option("--encoder-lut-out-y", a->encoder_lut_out_y, "The same for servo Y");
@@ -325,7 +342,8 @@ Command add_fit_command(CLI::App& parent) {
       "  imucal-fit run.csv --trim 2,1 --settle-ms 200 --tau-bound-ms 50\n"
       "  imucal-fit cold.csv room.csv warm.csv --temperature --gyro-gsens --size-effect -o cal.json\n"
       "  imucal-fit run.csv --truth truth.json      # simulator runs: errors against the truth\n"
-      "  imucal-fit run.csv --encoder-harmonics 3 --encoder-lut-out-x lut-x.csv --encoder-lut-out-y lut-y.h\n"
+      "  imucal-fit run.csv --encoder-lut-out-x lut-x.csv --encoder-lut-out-y lut-y.h   # the fit's encoder tables\n"
+      "  imucal-fit run.csv --encoder-harmonics 0      # no encoder self-calibration\n"
       "  imucal-fit run.csv --field-ut 48.9 -o cal.json   # gyros, accelerometers and comp in one file\n\n" +
       cli::exit_codes_help(true, false));
 

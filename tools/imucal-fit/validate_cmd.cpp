@@ -25,6 +25,8 @@ struct Args {
   std::string format = "text";
   double trim_start_s = 0, trim_end_s = 0;
   bool quiet = false;
+  std::string encoder_lut_x, encoder_lut_y;
+  bool no_encoder_correction = false;
 };
 
 std::string json_errors(const imucal::ValidationSummary& v) {
@@ -47,6 +49,8 @@ int run_validate(const Args& a) {
   }
   imucal::ValidationOptions o;
   o.sensors = a.sensors;
+  o.use_encoder_correction = !a.no_encoder_correction;
+  if (const int rc = load_encoder_luts(a.encoder_lut_x, a.encoder_lut_y, o.reference); rc != cli::kOk) return rc;
   o.trim_start_s = a.trim_start_s;
   o.trim_end_s = a.trim_end_s;
   if (!a.quiet) o.log = [](std::string_view w) { fmt::print(stderr, "imucal-fit: warning: {}\n", w); };
@@ -103,6 +107,12 @@ Command add_validate_command(CLI::App& parent) {
   cmd->add_option("--report", a->report,
                   "Write a report folder here: index.html with bar charts of the errors per run, the signals of "
                   "the validation run, figures as PNG and SVG (needs gnuplot)");
+  cmd->add_option("--encoder-lut-x", a->encoder_lut_x,
+                  "Encoder table of servo X applied to x_angle_meas first, as in the fit (CSV or .h)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--encoder-lut-y", a->encoder_lut_y, "The same for servo Y")->check(CLI::ExistingFile);
+  cmd->add_flag("--no-encoder-correction", a->no_encoder_correction,
+                "Ignore the calibration's encoder self-calibration (encoder_harmonics)");
   cmd->add_flag("-q,--quiet", a->quiet, "No progress on stderr");
   cmd->add_option("--format", a->format, "Output: text table or json")
       ->capture_default_str()

@@ -92,9 +92,14 @@ struct FitOptions {
   // Encoder self-calibration: harmonics 1..K of each encoder's periodic error (in the
   // reading, after reference.encoder_lut_x/y if given) as fit parameters, so a run
   // recorded with an uncompensated encoder still gives accurate sensor parameters.
-  // 0: off. An axis that does not turn through every 10° of its revolution is left
-  // out (warning). Needs reference.rate_source = encoder. calibration-model.md.
-  int encoder_harmonics = 0;
+  // kAutoEncoderHarmonics (default): on for the axes that turn through every 10° of
+  // their revolution, K in 0..kMaxAutoEncoderHarmonics chosen from the data (robust
+  // Wald statistics of each order against a BIC penalty; calibration-model.md); off
+  // with reference.rate_source = servo. 0: off. 1..16: K forced (an axis that does not
+  // turn a full revolution is then left out with a warning; needs rate_source encoder).
+  static constexpr int kAutoEncoderHarmonics = -1;
+  static constexpr int kMaxAutoEncoderHarmonics = 8;
+  int encoder_harmonics = kAutoEncoderHarmonics;
   // Magnetometer (comp, when the log has it and `sensors` is empty or lists it): fitted
   // after the motion fit by fit_magnetometer() (mag_fit.hpp) on the fitted reference —
   // angles at t + τ, encoder self-calibration applied. field_uT: |m_W| (unit uT);
@@ -176,7 +181,11 @@ struct FitSummary {
   Eigen::Vector2d base_tilt_stddev_rad = Eigen::Vector2d::Zero();
   std::map<std::string, SensorReport> sensors;
   std::vector<ModelScore> comparison;  // FitModel::best only
-  std::vector<EncoderAxisReport> encoder;  // FitOptions::encoder_harmonics > 0, self-calibrated axes
+  std::vector<EncoderAxisReport> encoder;  // self-calibrated axes (none when K = 0)
+  // Encoder self-calibration's K and how it was chosen: one line for people
+  // ("encoder self-calibration: K = 3 chosen automatically ..."); empty when off by option.
+  int encoder_orders = 0;
+  std::string encoder_choice;
   // The magnetometer's fit when comp was calibrated (include mag_fit.hpp to read it);
   // its result is calibration.sensors["comp"].
   std::shared_ptr<const MagFitSummary> magnetometer;

@@ -2,8 +2,9 @@
 // Using a calibration on a run: the errors of the calibrated signals against the
 // gimbal's reference (the seed's Table 4.2), and the calibrated signals themselves.
 //
-// The reference is the fit's (fit.hpp): encoder angles → smoothing differentiator →
-// kinematics at t + τ, with the calibration's lever arms, base tilt and gravity.
+// The reference is the fit's (fit.hpp): encoder angles (corrected by the calibration's
+// encoder self-calibration, if any) → smoothing differentiator → kinematics at t + τ,
+// with the calibration's lever arms, base tilt and gravity.
 // The optional terms of sensor_terms.hpp are used when the calibration has them:
 // the map at the sample's temperature (the log's column, smoothed as in the fit),
 // G·f with the reference specific force, each accelerometer axis's own lever arm.
@@ -31,6 +32,9 @@ struct ValidationOptions {
   bool exclude_saturated = true;
   double trim_start_s = 0.0, trim_end_s = 0.0;
   double settle_s = 0.0;
+  // Apply the calibration's encoder self-calibration ("encoder_harmonics") to the
+  // encoder angles, on top of reference.encoder_lut_x/y, as the fit did.
+  bool use_encoder_correction = true;
   // Warnings (e.g. samples outside a temperature model's fitted range) as they arise;
   // validate_calibration() also returns them in the summary.
   std::function<void(std::string_view)> log;

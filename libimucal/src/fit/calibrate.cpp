@@ -281,6 +281,32 @@ FitResult build_result(const RunOutput& ro, const FitOptions& o, FitSummary base
 
 int model_parameter_count(FitModel m, bool accel) { return (m == FitModel::affine ? 12 : 9) + (accel ? 3 : 0); }
 
+std::string encoder_choice_text(const FitOptions& o, const detail::EncoderSelfCal* e, int orders,
+                                const detail::EncoderOrderChoice& c, const std::vector<std::string>& notes) {
+  if (o.encoder_harmonics == 0) return {};
+  std::string axes;
+  if (e)
+    for (int a = 0; a < 2; ++a)
+      if (e->axis_active(a)) axes += axes.empty() ? (a ? "y" : "x") : (a ? " and y" : " and x");
+  if (o.encoder_harmonics > 0)
+    return e ? fmt::format("encoder self-calibration: K = {} (given), servo {}", orders, axes)
+             : "encoder self-calibration: off (no axis turns a full revolution)";
+  if (o.reference.rate_source != RateSource::encoder)
+    return "encoder self-calibration: off (the reference rates are the servos')";
+  if (!e) {
+    std::string s = "encoder self-calibration: off (no axis turns a full revolution";
+    return s + (notes.empty() ? ")" : "; " + notes.front() + ")");
+  }
+  std::string s = fmt::format("encoder self-calibration: K = {} chosen automatically for servo {}", orders, axes);
+  if (!c.wald.empty()) {
+    s += " (evidence per order";
+    for (double w : c.wald) s += fmt::format(" {:.3g}", w);
+    s += fmt::format(" against {:.1f}; --encoder-harmonics K forces K, 0 turns it off)", c.penalty_per_order);
+  }
+  for (const auto& n : notes) s += "; " + n;
+  return s;
+}
+
 }  // namespace
 
 Result<FitResult> fit_calibration(const RunLog& log, const FitOptions& o) {
@@ -336,16 +362,46 @@ Result<FitResult> fit_calibration(std::span<const RunLog> logs, const FitOptions
   if (base.index_jumps)
     base.warnings.push_back(fmt::format("imu_data_index jumped {} times: IMU samples were lost", base.index_jumps));
 
+  // Encoder self-calibration: forced K, or (default) the orders the data support.
+  const bool auto_k = o.encoder_harmonics == FitOptions::kAutoEncoderHarmonics;
   std::shared_ptr<detail::EncoderSelfCal> selfcal;
-  if (o.encoder_harmonics > 0) selfcal = detail::make_encoder_selfcal(logs, samples, o, base.warnings);
+  std::vector<std::string> enc_notes;
+  if (o.encoder_harmonics > 0)
+    selfcal = detail::make_encoder_selfcal(logs, samples, o, o.encoder_harmonics, base.warnings);
+  else if (auto_k && o.reference.rate_source == RateSource::encoder)
+    selfcal = detail::make_encoder_selfcal(logs, samples, o, FitOptions::kMaxAutoEncoderHarmonics, enc_notes);
   detail::Engine engine(std::move(samples), *specs, o);
   engine.set_encoder_selfcal(selfcal);
   const std::size_t ns = specs->size();
+  detail::EncoderOrderChoice choice;
+  // The automatic K: fit without the encoder terms, then from one pass with every
+  // order's columns the orders the data support; refit with them (from the fit so far)
+  // and check again at the new solution, where the residual no longer holds the
+  // periodic error, until the choice stands (at most three rounds).
+  const auto choose_orders = [&](FitModel m) {
+    engine.set_encoder_orders(0);
+    engine.set_final_all_orders(true);
+    RunOutput ro = engine.run(std::vector<FitModel>(ns, m));
+    for (int attempt = 0; attempt < 3 && ro.termination == Termination::converged; ++attempt) {
+      const detail::EncoderOrderChoice c = engine.choose_encoder_orders(ro);
+      if (!c.ok) break;
+      choice = c;
+      if (c.orders == engine.encoder_orders()) break;
+      selfcal->prepare(c.orders);
+      engine.set_encoder_orders(c.orders);
+      RunOutput next = engine.run(std::vector<FitModel>(ns, m), &ro);
+      ro = std::move(next);
+    }
+    engine.set_final_all_orders(false);
+    return ro;
+  };
+  const bool choosing = auto_k && selfcal;
   FitResult result;
   if (o.model != FitModel::best) {
-    const RunOutput ro = engine.run(std::vector<FitModel>(ns, o.model));
+    const RunOutput ro = choosing ? choose_orders(o.model) : engine.run(std::vector<FitModel>(ns, o.model));
     result = build_result(ro, o, base, selfcal.get());
   } else {
+    if (choosing) choose_orders(FitModel::affine);
     // Every model; per sensor the lowest BIC = n·ln(cost/n) + k·ln(n). The plain lowest
     // residual would always pick affine, which contains both seed models.
     std::vector<ModelScore> scores;
@@ -383,6 +439,18 @@ Result<FitResult> fit_calibration(std::span<const RunLog> logs, const FitOptions
     result.summary.comparison = std::move(scores);
   }
   result.summary.model = o.model;
+  result.summary.encoder_orders = selfcal ? engine.encoder_orders() : 0;
+  result.summary.encoder_choice = encoder_choice_text(o, selfcal.get(), engine.encoder_orders(), choice, enc_notes);
+  if (choosing && choice.ok) {
+    Json js = Json::object();
+    js["method"] = "auto: robust Wald statistic per order against a BIC penalty";
+    js["max_orders"] = FitOptions::kMaxAutoEncoderHarmonics;
+    js["chosen_orders"] = engine.encoder_orders();
+    js["wald"] = choice.wald;
+    js["penalty_per_order"] = choice.penalty_per_order;
+    result.calibration.extra["encoder_harmonics_selection"] = js.dump();
+    result.summary.calibration.extra["encoder_harmonics_selection"] = js.dump();
+  }
   if (detail::wants_magnetometer(logs[0], o))
     if (auto m = detail::fit_magnetometer_on_motion(logs, engine, o, result); !m) return std::unexpected(m.error());
   if (o.log)

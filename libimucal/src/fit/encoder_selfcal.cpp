@@ -17,48 +17,84 @@ namespace imucal::detail {
 
 EncoderSelfCal::EncoderSelfCal(int harmonics, std::array<bool, 2> axes) : K_(harmonics), axes_(axes) {
   if (harmonics < 1) throw std::invalid_argument("EncoderSelfCal: harmonics must be >= 1");
-  for (int a = 0; a < 2; ++a) {
-    if (!axes_[a]) continue;
-    for (int k = 1; k <= K_; ++k)
+  for (int k = 1; k <= K_; ++k)
+    for (int a = 0; a < 2; ++a) {
+      if (!axes_[a]) continue;
       for (int s = 0; s < 2; ++s) axis_.push_back(a), order_.push_back(k), sin_.push_back(s == 1);
-  }
+    }
   Q_ = static_cast<int>(axis_.size());
+}
+
+int EncoderSelfCal::index(int order, int axis, bool sin) const {
+  if (!axes_[axis] || order < 1 || order > K_) return -1;
+  const int slot = axis == 1 && axes_[0] ? 1 : 0;
+  return 2 * active_axes() * (order - 1) + 2 * slot + (sin ? 1 : 0);
 }
 
 void EncoderSelfCal::add_log(const RunLog& log, const Motion& motion, const ReferenceOptions& ref) {
   const std::size_t n = motion.size();
+  differentiator_ = ref.differentiator;
   LogBasis lb;
   lb.base = motion.state;
+  lb.t_s = motion.t_s;
   lb.d.assign(n * static_cast<std::size_t>(Q_) * 3, 0.0);
   const RunLog::Column* col[2] = {&log.at("x_angle_meas"), &log.at("y_angle_meas")};
-  std::vector<double> phi(n), b(n);
   for (int a = 0; a < 2; ++a) {
     if (!axes_[a]) continue;
-    for (std::size_t k = 0; k < n; ++k) phi[k] = (*col[a])[motion.row[k]] * kDegToRad;
+    lb.phi[a].resize(n);
+    for (std::size_t k = 0; k < n; ++k) lb.phi[a][k] = (*col[a])[motion.row[k]] * kDegToRad;
+  }
+  // The chain-rule basis for every column (see the header).
+  for (std::size_t r = 0; r < n; ++r) {
+    const GimbalState<double>& st = lb.base[r];
     for (int q = 0; q < Q_; ++q) {
-      if (axis_[q] != a) continue;
-      const double kk = order_[q];
-      for (std::size_t r = 0; r < n; ++r) b[r] = sin_[q] ? std::sin(kk * phi[r]) : std::cos(kk * phi[r]);
-      const Derivatives d = smooth_derivatives(motion.t_s, b, ref.differentiator);
-      for (std::size_t r = 0; r < n; ++r) {
-        double* o = lb.d.data() + (r * Q_ + q) * 3;
-        o[0] = d.value[r];
-        o[1] = d.rate[r];
-        o[2] = d.accel[r];
-      }
+      const bool outer = axis_[q] == 0;
+      const double ang = outer ? st.outer_rad : st.inner_rad, w = outer ? st.outer_rate_rad_s : st.inner_rate_rad_s;
+      const double al = outer ? st.outer_accel_rad_s2 : st.inner_accel_rad_s2, kk = order_[q];
+      const double c = std::cos(kk * ang), sn = std::sin(kk * ang);
+      const double b = sin_[q] ? sn : c, db = sin_[q] ? kk * c : -kk * sn, ddb = -kk * kk * b;
+      double* o = lb.d.data() + (r * Q_ + q) * 3;
+      o[0] = b;
+      o[1] = db * w;
+      o[2] = ddb * w * w + db * al;
     }
   }
+  for (int q = 0; q < prefix(exact_); ++q) exact_column(lb, q);
   logs_.push_back(std::move(lb));
 }
 
-void EncoderSelfCal::apply(const Eigen::VectorXd& p, std::vector<Motion*> motions) const {
+void EncoderSelfCal::exact_column(LogBasis& lb, int q) const {
+  const std::vector<double>& phi = lb.phi[axis_[q]];
+  const std::size_t n = phi.size();
+  const double kk = order_[q];
+  std::vector<double> b(n);
+  for (std::size_t r = 0; r < n; ++r) b[r] = sin_[q] ? std::sin(kk * phi[r]) : std::cos(kk * phi[r]);
+  const Derivatives d = smooth_derivatives(lb.t_s, b, differentiator_);
+  for (std::size_t r = 0; r < n; ++r) {
+    double* o = lb.d.data() + (r * Q_ + q) * 3;
+    o[0] = d.value[r];
+    o[1] = d.rate[r];
+    o[2] = d.accel[r];
+  }
+}
+
+void EncoderSelfCal::prepare(int orders) {
+  orders = std::clamp(orders, 0, K_);
+  if (orders <= exact_) return;
+  for (LogBasis& lb : logs_)
+    for (int q = prefix(exact_); q < prefix(orders); ++q) exact_column(lb, q);
+  exact_ = orders;
+}
+
+void EncoderSelfCal::apply(const Eigen::VectorXd& p, std::vector<Motion*> motions, int nq) const {
+  if (nq < 0 || nq > Q_) nq = Q_;
   for (std::size_t L = 0; L < motions.size() && L < logs_.size(); ++L) {
     Motion& m = *motions[L];
     const LogBasis& lb = logs_[L];
     for (std::size_t r = 0; r < m.size(); ++r) {
       GimbalState<double> s = lb.base[r];
       const double* o = lb.d.data() + r * Q_ * 3;
-      for (int q = 0; q < Q_; ++q, o += 3) {
+      for (int q = 0; q < nq; ++q, o += 3) {
         const double v = p[q];
         if (axis_[q] == 0) {
           s.outer_rad -= v * o[0], s.outer_rate_rad_s -= v * o[1], s.outer_accel_rad_s2 -= v * o[2];
@@ -71,16 +107,16 @@ void EncoderSelfCal::apply(const Eigen::VectorXd& p, std::vector<Motion*> motion
   }
 }
 
-void EncoderSelfCal::state_jacobian(std::size_t L, const Motion& m, std::size_t hint, double t,
+void EncoderSelfCal::state_jacobian(std::size_t L, const Motion& m, std::size_t hint, double t, int nq,
                                     Eigen::Matrix<double, 6, Eigen::Dynamic>& J) const {
   // The interval and basis of state_at(), applied to the series −D[b_j].
   const HermiteBasis hb = hermite_basis(m, hint, t);
   const std::size_t j = hb.j;
   const double h = hb.h, u = hb.u, h00 = hb.h00, h10 = hb.h10, h01 = hb.h01, h11 = hb.h11;
-  J.setZero(6, Q_);
+  J.setZero(6, nq);
   const double* a = logs_[L].d.data() + j * Q_ * 3;
   const double* b = a + Q_ * 3;
-  for (int q = 0; q < Q_; ++q, a += 3, b += 3) {
+  for (int q = 0; q < nq; ++q, a += 3, b += 3) {
     const double angle = h00 * a[0] + h10 * h * a[1] + h01 * b[0] + h11 * h * b[1];
     const double rate = h00 * a[1] + h10 * h * a[2] + h01 * b[1] + h11 * h * b[2];
     const double accel = (1 - u) * a[2] + u * b[2];
@@ -104,37 +140,31 @@ double EncoderSelfCal::coverage(const RunLog& log, const Motion& motion, int axi
 }
 
 Eigen::Matrix<double, 9, 6> reference_state_partials(const ShiftedState& st, const Eigen::Vector3d& up_W, double g) {
-  // evaluate_reference's directional derivatives along each state component.
-  Eigen::Matrix<double, 9, 6> P;
-  const Eigen::Matrix<double, 3, 2> no_tilt = Eigen::Matrix<double, 3, 2>::Zero();
-  for (int c = 0; c < 6; ++c) {
-    ShiftedState d;
-    d.s = st.s;
-    double* field[6] = {&d.d_outer_rad, &d.d_inner_rad, &d.d_outer_rate, &d.d_inner_rate, &d.d_outer_accel,
-                        &d.d_inner_accel};
-    *field[c] = 1.0;
-    ReferenceAt r;
-    evaluate_reference(d, up_W, no_tilt, g, true, r);
-    P.block<3, 1>(0, c) = r.d_omega;
-    P.block<3, 1>(3, c) = r.d_alpha;
-    P.block<3, 1>(6, c) = r.d_g_up;
-  }
+  // evaluate_reference's directional derivatives along each state component, in
+  // closed form (one set of sines and cosines instead of six evaluations).
+  const auto& s = st.s;
+  const double c = std::cos(s.inner_rad), sn = std::sin(s.inner_rad);
+  const double co = std::cos(s.outer_rad), so = std::sin(s.outer_rad);
+  const double wo = s.outer_rate_rad_s, wi = s.inner_rate_rad_s, ao = s.outer_accel_rad_s2;
+  const double ww = wi * wo;
+  Eigen::Matrix3d rx, ry, drx, dry;
+  rx << 1, 0, 0, 0, co, so, 0, -so, co;
+  ry << c, 0, -sn, 0, 1, 0, sn, 0, c;
+  drx << 0, 0, 0, 0, -so, co, 0, -co, -so;
+  dry << -sn, 0, -c, 0, 0, 0, c, 0, -sn;
+  Eigen::Matrix<double, 9, 6> P = Eigen::Matrix<double, 9, 6>::Zero();
+  // Columns: θ_out, θ_in, ω_out, ω_in, α_out, α_in; rows ω (3), α (3), g_up (3).
+  P.block<3, 1>(6, 0) = g * (ry * (drx * up_W));
+  P.block<3, 1>(0, 1) << -sn * wo, 0, c * wo;
+  P.block<3, 1>(3, 1) << -sn * ao - c * ww, 0, c * ao - sn * ww;
+  P.block<3, 1>(6, 1) = g * (dry * (rx * up_W));
+  P.block<3, 1>(0, 2) << c, 0, sn;
+  P.block<3, 1>(3, 2) << -sn * wi, 0, c * wi;
+  P(1, 3) = 1;
+  P.block<3, 1>(3, 3) << -sn * wo, 0, c * wo;
+  P.block<3, 1>(3, 4) << c, 0, sn;
+  P(4, 5) = 1;
   return P;
-}
-
-void add_encoder_columns(Eigen::MatrixXd& N, Eigen::VectorXd& R, const int* idx, const double* val, int nnz, int q0,
-                         const double* v, int Q, double w, double rhs) {
-  for (int a = 0; a < Q; ++a) {
-    const double wa = w * v[a];
-    R[q0 + a] += wa * rhs;
-    for (int b = 0; b < nnz; ++b) {
-      if (idx[b] < 0) continue;
-      const double c = wa * val[b];
-      N(q0 + a, idx[b]) += c;
-      N(idx[b], q0 + a) += c;
-    }
-    for (int b = 0; b < Q; ++b) N(q0 + a, q0 + b) += wa * v[b];
-  }
 }
 
 EncoderLut encoder_lut_from_harmonics(const Eigen::VectorXd& coef_rad, int K, const EncoderLut* base,
@@ -166,7 +196,7 @@ constexpr char kAxisName[] = {'x', 'y'};
 
 std::shared_ptr<EncoderSelfCal> make_encoder_selfcal(std::span<const RunLog> logs,
                                                      const std::vector<LogSamples>& samples, const FitOptions& o,
-                                                     std::vector<std::string>& warnings) {
+                                                     int K, std::vector<std::string>& warnings) {
   std::array<bool, 2> axes{true, true};
   for (int a = 0; a < 2; ++a) {
     double worst = 1.0;
@@ -183,8 +213,9 @@ std::shared_ptr<EncoderSelfCal> make_encoder_selfcal(std::span<const RunLog> log
     }
   }
   if (!axes[0] && !axes[1]) return nullptr;
-  auto e = std::make_shared<EncoderSelfCal>(o.encoder_harmonics, axes);
+  auto e = std::make_shared<EncoderSelfCal>(K, axes);
   for (std::size_t L = 0; L < logs.size(); ++L) e->add_log(logs[L], samples[L].motion, o.reference);
+  if (o.encoder_harmonics > 0) e->prepare(K);  // forced: all of them fitted
   return e;
 }
 
@@ -193,10 +224,10 @@ void report_encoder_selfcal(const RunOutput& ro, const EncoderSelfCal& e, const 
   const Layout& ly = ro.layout;
   if (ly.encoder < 0) return;
   const bool have_cov = ro.cov_x.size() > 0;
-  const int K = e.harmonics();
+  const int K = ly.encoder_orders;
+  if (K < 1) return;
   using Json = nlohmann::ordered_json;
   Json all = Json::object();
-  int q = 0;
   for (int a = 0; a < 2; ++a) {
     if (!e.axis_active(a)) continue;
     EncoderAxisReport rep;
@@ -206,7 +237,8 @@ void report_encoder_selfcal(const RunOutput& ro, const EncoderSelfCal& e, const 
     Json j = Json::object();
     Json orders = Json::array(), cs = Json::array(), sn = Json::array(), amp = Json::array(), ph = Json::array(),
          amp_sd = Json::array();
-    for (int k = 1; k <= K; ++k, q += 2) {
+    for (int k = 1; k <= K; ++k) {
+      const int q = e.index(k, a, false);
       const double c = ro.state.encoder[q], s = ro.state.encoder[q + 1];
       coef[2 * (k - 1)] = c, coef[2 * (k - 1) + 1] = s;
       HarmonicEstimate h;

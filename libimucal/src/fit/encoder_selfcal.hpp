@@ -38,20 +38,33 @@ class EncoderSelfCal {
 
   int harmonics() const { return K_; }
   bool axis_active(int a) const { return axes_[a]; }
-  int size() const { return Q_; }  // parameters: 2K per active axis, [c_1, s_1, … c_K, s_K] per axis
+  int active_axes() const { return static_cast<int>(axes_[0]) + static_cast<int>(axes_[1]); }
+  // Parameters: 2 per active axis and order, ordered by order first
+  // ([c_1, s_1] of each axis, then order 2, …), so orders 1..k are the prefix(k).
+  int size() const { return Q_; }
+  int prefix(int orders) const { return 2 * active_axes() * orders; }
+  int index(int order, int axis, bool sin) const;  // -1 when the axis is not active
   int axis_of(int q) const { return axis_[q]; }
   int order_of(int q) const { return order_[q]; }
   bool is_sin(int q) const { return sin_[q]; }
 
-  // Builds D[b_j] for one log (in the order the engine holds its logs) and keeps the
-  // base motion. `motion` is reference_motion(log, ref) (table, if any, applied).
+  // Keeps one log's readings and base motion (in the order the engine holds its logs).
+  // `motion` is reference_motion(log, ref) (table, if any, applied). The basis D[b_j]
+  // of orders 1..exact_orders() is the differentiator's, exact; the other orders get
+  // the chain rule at the smoothed angle (b(φ̂), b'·φ̂', b''·φ̂'² + b'·φ̂'': the
+  // harmonic without the window's smoothing), which is all the choice of K needs and
+  // costs no smoothing pass. Fit only prepared orders.
   void add_log(const RunLog& log, const Motion& motion, const ReferenceOptions& ref);
+  // The exact basis for orders 1..orders, in every log added.
+  void prepare(int orders);
+  int exact_orders() const { return exact_; }
 
-  // Sets motions[L].state = base − Σ p_j·D[b_j].
-  void apply(const Eigen::VectorXd& p, std::vector<Motion*> motions) const;
+  // Sets motions[L].state = base − Σ p_j·D[b_j] over the first nq parameters (-1: all).
+  void apply(const Eigen::VectorXd& p, std::vector<Motion*> motions, int nq = -1) const;
 
-  // d(interpolated state at t)/dp, rows [θ_out, θ_in, ω_out, ω_in, α_out, α_in].
-  void state_jacobian(std::size_t L, const Motion& m, std::size_t hint, double t,
+  // d(interpolated state at t)/dp for the first nq parameters, rows [θ_out, θ_in,
+  // ω_out, ω_in, α_out, α_in].
+  void state_jacobian(std::size_t L, const Motion& m, std::size_t hint, double t, int nq,
                       Eigen::Matrix<double, 6, Eigen::Dynamic>& J) const;
 
   // Fraction of 10° bins of the reading that axis a visits in log L's rows.
@@ -65,28 +78,39 @@ class EncoderSelfCal {
   struct LogBasis {
     std::vector<GimbalState<double>> base;
     std::vector<double> d;  // [(row·Q + q)·3 + {value, rate, accel}]
+    std::vector<double> t_s, phi[2];  // row times, readings (rad) of the active axes
   };
+  void exact_column(LogBasis& lb, int q) const;
   std::vector<LogBasis> logs_;
+  DifferentiatorOptions differentiator_;
+  int exact_ = 0;
 };
 
 // d(ω_S, α_S, g·C_SW·up_W)/d(state) at an interpolated state: 9×6, rows ω(3), α(3),
 // g_up(3); columns as EncoderSelfCal::state_jacobian.
 Eigen::Matrix<double, 9, 6> reference_state_partials(const ShiftedState& st, const Eigen::Vector3d& up_W, double g);
 
-// Adds one residual row's encoder columns (values v, at x indices q0 … q0+Q−1) to the
-// normal equations: the cross terms with the row's other entries (idx/val, nnz of
-// them) and the encoder block itself. `rhs` is the row's right-hand side.
-void add_encoder_columns(Eigen::MatrixXd& N, Eigen::VectorXd& R, const int* idx, const double* val, int nnz, int q0,
-                         const double* v, int Q, double w, double rhs);
-
 struct RunOutput;
 struct LogSamples;
 
-// FitOptions::encoder_harmonics > 0: the self-calibration over the engine's logs
-// (same order), or null when no axis covers its revolution (warnings say why).
+// Harmonics 1..K of the axes that cover their revolution, over the engine's logs (same
+// order), or null when no axis does. The axes left out are named in `notes`.
 std::shared_ptr<EncoderSelfCal> make_encoder_selfcal(std::span<const RunLog> logs,
                                                      const std::vector<LogSamples>& samples, const FitOptions& o,
-                                                     std::vector<std::string>& warnings);
+                                                     int K, std::vector<std::string>& notes);
+
+// The automatic choice of K (FitOptions::kAutoEncoderHarmonics) from one pass with every
+// order's columns at a fitted state: per order k the robust Wald statistic W_k of its
+// 2 per axis coefficients (one Gauss–Newton step of the full model, sandwich
+// covariance), and IC(K) = Σ_{k>K} W_k + (parameters of K)·ln(time blocks).
+struct EncoderOrderChoice {
+  int orders = 0;
+  std::vector<double> wald;       // W_k, k = 1..Kmax
+  std::vector<double> criterion;  // IC(K), K = 0..Kmax
+  double penalty_per_order = 0;   // 2·(axes)·ln(blocks)
+  bool ok = false;                // false: the full system could not be solved
+};
+
 // Harmonics with σ, tables and warnings into the summary; the JSON field
 // "encoder_harmonics" into the calibration.
 void report_encoder_selfcal(const RunOutput& ro, const EncoderSelfCal& e, const FitOptions& o, FitSummary& sum,

@@ -51,6 +51,9 @@ struct Layout {
   int tilt = -1;         // x index of the tilt increment, -1 when not fitted
   std::vector<int> tau;  // x index of each log's τ increment, -1 when fixed
   int encoder = -1, encoder_n = 0;  // x index and count of the encoder-harmonic increments
+  // Orders 1..encoder_orders are fitted: the first encoder_active of the encoder_n
+  // columns; the others are held at zero (kept for the automatic choice of K).
+  int encoder_orders = 0, encoder_active = 0;
   int P = 0, T = 0;      // sizes of x and θ
 };
 
@@ -83,23 +86,42 @@ struct RunOutput {
   Layout layout;
   State state;
   Eigen::VectorXd theta;  // sensor blocks absolute, tail zero (increments at the solution)
+  // The final pass, at the solution. With final_all_orders its normal equations and
+  // scores also hold the encoder orders not fitted (for the choice of K; the
+  // covariance holds them at zero).
   PassResult final_pass;
+  bool final_all_orders = false;
   Eigen::MatrixXd cov_theta, cov_x;  // empty when stddev is off
 };
 
 class Engine {
  public:
   Engine(std::vector<LogSamples> logs, std::vector<SensorSpec> sensors, const FitOptions& o);
-  // One full fit with the given model per sensor.
-  RunOutput run(const std::vector<FitModel>& models);
+  // One full fit with the given model per sensor. `warm`: a result of this engine with
+  // the same models to start from (its state, maps and robust scales).
+  RunOutput run(const std::vector<FitModel>& models, const RunOutput* warm = nullptr);
   const std::vector<LogSamples>& logs() const { return logs_; }
   const std::vector<SensorSpec>& sensors() const { return sensors_; }
-  // Encoder self-calibration (null: off); built over the same logs, in order.
-  void set_encoder_selfcal(std::shared_ptr<const EncoderSelfCal> e) { selfcal_ = std::move(e); }
+  // Encoder self-calibration (null: off); built over the same logs, in order. Orders
+  // 1..orders of it are fitted (default: all).
+  void set_encoder_selfcal(std::shared_ptr<const EncoderSelfCal> e) {
+    selfcal_ = std::move(e);
+    encoder_orders_ = selfcal_ ? selfcal_->harmonics() : 0;
+  }
+  void set_encoder_orders(int orders) { encoder_orders_ = orders; }
+  // The final pass of run() accumulates the columns of every encoder order.
+  void set_final_all_orders(bool on) { final_all_orders_ = on; }
+  int encoder_orders() const { return encoder_orders_; }
+  // At the state of `ro` (the last run of this engine): one pass with the columns of
+  // every order, and the choice of K (encoder_selfcal.hpp).
+  EncoderOrderChoice choose_encoder_orders(const RunOutput& ro) const;
 
  private:
   void make_layout(const std::vector<FitModel>& models);
-  void pass(const State& st, bool weighted, bool final, PassResult& out) const;
+  // nq: encoder columns accumulated (-1: the active ones). enc_normal = false: the
+  // encoder columns enter the right-hand side and the scores only, their rows of N
+  // are left zero (the caller supplies them from an earlier pass).
+  void pass(const State& st, bool weighted, bool final, PassResult& out, int nq = -1, bool enc_normal = true) const;
   bool solve_affine(const NormalEquations& ne, Eigen::VectorXd& x, double& rcond) const;
   // Minimises the normal equations' quadratic over the models' parameters (NLopt);
   // returns x(θ) and sets theta. `previous` is the last iteration's θ, if any.
@@ -114,6 +136,10 @@ class Engine {
   FitOptions options_;
   Layout layout_;
   std::shared_ptr<const EncoderSelfCal> selfcal_;
+  int encoder_orders_ = 0;
+  bool final_all_orders_ = false;
+  // pass(): the matched filter's per-row accelerometer terms, reused from pass to pass.
+  mutable std::vector<SmoothAccelTerms> accel_terms_;
 };
 
 // How far τ may reach from a sample: the samples kept leave this much of the run.

@@ -69,7 +69,8 @@ std::string FitOptions::validate() const {
   if (!(loss_scale >= 0) || !std::isfinite(loss_scale)) return "loss_scale must be >= 0 (0: the loss's default)";
   if (!(correlation_block_s > 0) || !std::isfinite(correlation_block_s)) return "correlation_block_s must be > 0";
   if (max_iterations < 1) return "max_iterations must be >= 1";
-  if (encoder_harmonics < 0 || encoder_harmonics > 16) return "encoder_harmonics must be in [0, 16]";
+  if (encoder_harmonics != kAutoEncoderHarmonics && (encoder_harmonics < 0 || encoder_harmonics > 16))
+    return "encoder_harmonics must be in [0, 16], or kAutoEncoderHarmonics (-1) for the automatic choice";
   if (encoder_harmonics > 0 && reference.rate_source != RateSource::encoder)
     return "encoder self-calibration needs the reference rates from the encoder (rate_source encoder)";
   for (const auto& s : sensors)
@@ -111,7 +112,8 @@ double loss_value(RobustLoss l, double u, double c) {
 
 // ------------------------------------------------------------------ one pass
 
-void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) const {
+void Engine::pass(const State& st, bool weighted, bool final, PassResult& out, int nq_accumulate,
+                  bool enc_normal) const {
   const int P = layout_.P;
   if (out.ne.unknowns() != P) out.ne = NormalEquations(P);
   out.ne.clear();
@@ -141,12 +143,32 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
   const bool any_accel = layout_.any_accel;
   Eigen::VectorXd score;
   if (final) score = Eigen::VectorXd::Zero(P);
-  // Encoder self-calibration: Q extra columns per residual row (encoder_selfcal.hpp).
-  const int nq = selfcal_ ? layout_.encoder_n : 0, q0 = layout_.encoder;
+  // Encoder self-calibration: nq extra columns per residual row (encoder_selfcal.hpp).
+  const int nq = !selfcal_ || layout_.encoder < 0 ? 0
+                 : nq_accumulate < 0                ? layout_.encoder_active
+                                                    : std::min(nq_accumulate, layout_.encoder_n);
+  const int q0 = layout_.encoder;
   Eigen::Matrix<double, 6, Eigen::Dynamic> encJ(6, nq);
   Eigen::Matrix<double, 9, Eigen::Dynamic> encR(9, nq);
   Eigen::Matrix<double, 3, Eigen::Dynamic> encD(3, nq);
-  Eigen::VectorXd encV(nq);
+  Eigen::Matrix<double, 1, Eigen::Dynamic> encV(1, nq);
+  // Their sums in the structure of the rows, as the sensor blocks': per block and axis
+  // against z = [y, 1] (4 × nq), per block against its shared columns (6 × nq; a gyro
+  // uses row 0, τ), and the encoder block itself from the rows of each sample
+  // (√w-scaled, a rank update). Scattered into N with the rest at the end of each log.
+  struct EncAcc {
+    Eigen::Matrix<double, 4, Eigen::Dynamic> Z[3];
+    Eigen::Matrix<double, 6, Eigen::Dynamic> S;
+  };
+  std::vector<EncAcc> eacc(nq > 0 ? nb : 0);
+  for (auto& a : eacc) {
+    for (auto& z : a.Z) z.setZero(4, nq);
+    a.S.setZero(6, nq);
+  }
+  Eigen::MatrixXd encEE = Eigen::MatrixXd::Zero(nq, nq);
+  Eigen::VectorXd encR_rhs = Eigen::VectorXd::Zero(nq);
+  Eigen::MatrixXd encRows(nq > 0 ? 3 * nb : 0, nq);
+  int enc_rows = 0;
 
   // Normal equations per sensor block in their structure: the three rows of a sample
   // share z = [y, 1]; s_i holds the shared columns (accelerometer: lever arm, tilt, τ;
@@ -178,6 +200,12 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
       aacc[b].rs.setZero();
       if (layout_.blocks[b].terms.ne) tacc[b].reset(layout_.blocks[b].terms.ne);
     }
+    for (auto& a : eacc) {
+      for (auto& z : a.Z) z.setZero();
+      a.S.setZero();
+    }
+    encEE.setZero();
+    encR_rhs.setZero();
   };
   Eigen::MatrixXd& N = out.ne.matrix_mut();
   Eigen::VectorXd& R = out.ne.rhs_mut();
@@ -210,6 +238,21 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
         }
       }
       if (blk.terms.ne) tacc[b].scatter(blk.terms, blk.x0, sidx, ns, N, R);
+      if (nq > 0 && enc_normal) {
+        const EncAcc& ea = eacc[b];
+        for (int i = 0; i < 3; ++i) {
+          const int m[4] = {blk.x0 + 3 * i, blk.x0 + 3 * i + 1, blk.x0 + 3 * i + 2, blk.x0 + 9 + i};
+          for (int r = 0; r < 4; ++r) {
+            N.block(m[r], q0, 1, nq) += ea.Z[i].row(r);
+            N.block(q0, m[r], nq, 1) += ea.Z[i].row(r).transpose();
+          }
+        }
+        for (int r = 0; r < ns; ++r) {
+          if (sidx[r] < 0) continue;
+          N.block(sidx[r], q0, 1, nq) += ea.S.row(r);
+          N.block(q0, sidx[r], nq, 1) += ea.S.row(r).transpose();
+        }
+      }
       for (int r = 0; r < ns; ++r) {
         if (sidx[r] < 0) continue;
         R[sidx[r]] += blk.accel ? aacc[b].rs[r] : gacc[b].rs;
@@ -217,20 +260,36 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
           if (sidx[q] >= 0) N(sidx[r], sidx[q]) += blk.accel ? aacc[b].C(r, q) : gacc[b].C;
       }
     }
+    if (nq > 0 && enc_normal) {
+      encEE.triangularView<Eigen::StrictlyUpper>() = encEE.transpose();
+      N.block(q0, q0, nq, nq) += encEE;
+    }
+    if (nq > 0) R.segment(q0, nq) += encR_rhs;
   };
-  // One residual row's encoder columns against its other columns (those given and the
-  // optional terms' of trows), into N and R directly.
-  const auto encoder_row = [&](const Block& blk, int i, const int* idx0, const double* val0, int n0, double w,
-                               double rhs, double ei) {
-    int idx[10 + kMaxTermNnz];
-    double val[10 + kMaxTermNnz];
-    std::copy_n(idx0, n0, idx), std::copy_n(val0, n0, val);
-    int n = n0;
+  // One residual row's encoder columns: against z (4), the shared columns sv (ns), the
+  // right-hand side and (directly into N, rare) the optional terms' columns of trows.
+  const auto encoder_row = [&](std::size_t b, const Block& blk, int i, const Eigen::Vector4d& wz, const double* sv,
+                               int ns, double w, double rhs, double ei) {
+    encV = -encD.row(i);
+    if (final) score.segment(q0, nq) += (w * ei) * encV.transpose();
+    if (!enc_normal) {
+      // Without the encoder rows of N, the gradient −Σ w·v·e; the caller adds the
+      // kept rows times the current parameters to make it the right-hand side.
+      encR_rhs -= (w * ei) * encV.transpose();
+      return;
+    }
+    encR_rhs += (w * rhs) * encV.transpose();
+    EncAcc& ea = eacc[b];
+    ea.Z[i].noalias() += wz * encV;
+    for (int r = 0; r < ns; ++r) ea.S.row(r) += (w * sv[r]) * encV;
+    encRows.row(enc_rows++) = std::sqrt(w) * encV;
     if (blk.terms.ne)
-      for (int a = 0; a < trows.n[i]; ++a) idx[n] = blk.terms.xe + trows.idx[i][a], val[n++] = trows.v[i][a];
-    encV = -encD.row(i).transpose();
-    add_encoder_columns(N, R, idx, val, n, q0, encV.data(), nq, w, rhs);
-    if (final) score.segment(q0, nq) += (w * ei) * encV;
+      for (int a = 0; a < trows.n[i]; ++a) {
+        const int col = blk.terms.xe + trows.idx[i][a];
+        const double wv = w * trows.v[i][a];
+        N.block(col, q0, 1, nq) += wv * encV;
+        N.block(q0, col, nq, 1) += wv * encV.transpose();
+      }
   };
   for (std::size_t L = 0; L < logs_.size(); ++L) {
     const LogSamples& ls = logs_[L];
@@ -242,9 +301,11 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
     const std::vector<double>& kernel = ls.accel_kernel;
     const bool matched = any_accel && !kernel.empty();
     const std::size_t half = kernel.size() / 2;
-    std::vector<SmoothAccelTerms> terms;
+    // Kept across passes: a fresh 48 MB vector per pass (10 min at 250 Hz) was zeroed
+    // and page-faulted in every pass, a third of a plain fit's time.
+    std::vector<SmoothAccelTerms>& terms = accel_terms_;
     if (matched) {
-      terms.resize(m.size());
+      if (terms.size() < m.size()) terms.resize(m.size());
       for (std::size_t k = 0; k < m.size(); ++k) {
         const ShiftedState ss = state_at(m, k, m.t_s[k] + tau);
         ReferenceAt ref;
@@ -270,8 +331,9 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
       ReferenceAt ref;
       evaluate_reference(ss, up, upJ, g, any_accel || layout_.need_force, ref);
       if (nq > 0) {
-        selfcal_->state_jacobian(L, m, k, m.t_s[k] + tau, encJ);
+        selfcal_->state_jacobian(L, m, k, m.t_s[k] + tau, nq, encJ);
         encR.noalias() = reference_state_partials(ss, up, g) * encJ;  // d(ω, α, g_up)/dp
+        enc_rows = 0;
       }
       // The unfiltered reference is kept for the residual statistics of the unfiltered
       // samples, and for the gyros' g-sensitivity (their kernel is not the accelerometers').
@@ -345,13 +407,7 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
             acc.C.noalias() += (w * sv) * sv.transpose();
             acc.rz[i] += wz * rhs;
             acc.rs += (w * rhs) * sv;
-            if (nq > 0) {
-              const int idx[10] = {blk.x0 + 3 * i, blk.x0 + 3 * i + 1, blk.x0 + 3 * i + 2, blk.x0 + 9 + i,
-                                   blk.x0 + 12,    blk.x0 + 13,        blk.x0 + 14,
-                                   layout_.tilt,   layout_.tilt >= 0 ? layout_.tilt + 1 : -1, xt};
-              const double val[10] = {z[0], z[1], z[2], z[3], sv[0], sv[1], sv[2], sv[3], sv[4], sv[5]};
-              encoder_row(blk, i, idx, val, 10, w, rhs, e[i]);
-            }
+            if (nq > 0) encoder_row(b, blk, i, wz, sv.data(), 6, w, rhs, e[i]);
             if (final) {
               const double we = w * e[i];
               score[blk.x0 + 3 * i] += we * z[0], score[blk.x0 + 3 * i + 1] += we * z[1];
@@ -369,11 +425,7 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
             acc.C += w * sv * sv;
             acc.rz[i] += wz * rhs;
             acc.rs += w * rhs * sv;
-            if (nq > 0) {
-              const int idx[5] = {blk.x0 + 3 * i, blk.x0 + 3 * i + 1, blk.x0 + 3 * i + 2, blk.x0 + 9 + i, xt};
-              const double val[5] = {z[0], z[1], z[2], z[3], sv};
-              encoder_row(blk, i, idx, val, 5, w, rhs, e[i]);
-            }
+            if (nq > 0) encoder_row(b, blk, i, wz, &sv, 1, w, rhs, e[i]);
             if (final) {
               const double we = w * e[i];
               score[blk.x0 + 3 * i] += we * z[0], score[blk.x0 + 3 * i + 1] += we * z[1];
@@ -407,6 +459,8 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out) c
           out.ref_sq[b] += refv * refv.transpose();
         }
       }
+      if (enc_rows > 0)
+        encEE.selfadjointView<Eigen::Lower>().rankUpdate(encRows.topRows(enc_rows).transpose());
     }
     scatter(xt);
     if (final && block_id != std::numeric_limits<long>::min()) {
@@ -446,7 +500,11 @@ void Engine::make_layout(const std::vector<FitModel>& models) {
   layout_.tau.assign(logs_.size(), -1);
   if (options_.fit_time_offset && options_.time_offset_bound_s > 0)
     for (auto& v : layout_.tau) v = x++;
-  if (selfcal_ && selfcal_->size() > 0) layout_.encoder = x, layout_.encoder_n = selfcal_->size(), x += selfcal_->size();
+  if (selfcal_ && selfcal_->size() > 0) {
+    layout_.encoder = x, layout_.encoder_n = selfcal_->size(), x += selfcal_->size();
+    layout_.encoder_orders = std::clamp(encoder_orders_, 0, selfcal_->harmonics());
+    layout_.encoder_active = selfcal_->prefix(layout_.encoder_orders);
+  }
   for (Block& b : layout_.blocks) {
     configure_terms(b.terms, b.name, b.accel, b.sensor, logs_, options_.terms);
     if (b.terms.ne) b.terms.xe = x, x += b.terms.ne;
@@ -523,16 +581,28 @@ bool Engine::solve_affine(const NormalEquations& ne, Eigen::VectorXd& x, double&
 
 // ------------------------------------------------------------------ the loop
 
-RunOutput Engine::run(const std::vector<FitModel>& models) {
+namespace {
+
+// Encoder columns held at zero: decoupled unit rows, so the solve leaves them at zero.
+void hold_inactive_encoder_columns(const Layout& ly, Eigen::MatrixXd& N, Eigen::VectorXd* R) {
+  for (int q = ly.encoder_active; q < ly.encoder_n; ++q) {
+    const int i = ly.encoder + q;
+    N.row(i).setZero();
+    N.col(i).setZero();
+    N(i, i) = 1.0;
+    if (R) (*R)[i] = 0.0;
+  }
+}
+
+}  // namespace
+
+RunOutput Engine::run(const std::vector<FitModel>& models, const RunOutput* warm) {
   make_layout(models);
   RunOutput out;
   State st;
   st.tilt.setZero();
   st.tau.assign(logs_.size(), options_.time_offset_s);
   st.encoder = Eigen::VectorXd::Zero(layout_.encoder_n);
-  std::vector<Motion*> motions;
-  for (auto& l : logs_) motions.push_back(&l.motion);
-  if (selfcal_) selfcal_->apply(st.encoder, motions);
   for (Block& b : layout_.blocks) {
     b.map = AffineModel::identity();
     b.map.M.setZero();
@@ -540,6 +610,21 @@ RunOutput Engine::run(const std::vector<FitModel>& models) {
     b.sigma.setOnes();
     b.terms.p.setZero(b.terms.ne);
   }
+  if (warm) {
+    st.tilt = warm->state.tilt;
+    st.tau = warm->state.tau;
+    for (int q = 0; q < std::min<int>(layout_.encoder_active, static_cast<int>(warm->state.encoder.size())); ++q)
+      st.encoder[q] = warm->state.encoder[q];
+    for (std::size_t b = 0; b < layout_.blocks.size() && b < warm->layout.blocks.size(); ++b) {
+      const Block& w = warm->layout.blocks[b];
+      Block& blk = layout_.blocks[b];
+      blk.map = w.map, blk.r = w.r, blk.sigma = w.sigma;
+      if (w.terms.ne == blk.terms.ne) blk.terms.p = w.terms.p;
+    }
+  }
+  std::vector<Motion*> motions;
+  for (auto& l : logs_) motions.push_back(&l.motion);
+  if (selfcal_) selfcal_->apply(st.encoder, motions);
   const double bound = options_.time_offset_bound_s;
   const bool robust = options_.loss != RobustLoss::none;
   PassResult pr;
@@ -548,9 +633,46 @@ RunOutput Engine::run(const std::vector<FitModel>& models) {
   double prev_cost = std::numeric_limits<double>::infinity();
   int it = 0;
   bool converged = false;
+  // The encoder columns' rows of N (cross terms and their own block) cost most of a
+  // pass and change little near the solution: they are accumulated in the first two
+  // passes from a cold start (none from a warm start that brings them), then kept,
+  // while every pass recomputes the residuals, the gradient (right-hand side) and the
+  // sensor blocks. The fixed point is the exact one (the gradient is exact); the step
+  // is a chord step. Refreshed every 10 iterations if it has not converged by then.
+  const int qa = layout_.encoder_active, qe = layout_.encoder;
+  Eigen::MatrixXd enc_rows;  // qa × P
+  int full_left = 2;
+  if (qa > 0 && warm && warm->final_all_orders && warm->layout.P == layout_.P &&
+      warm->final_pass.ne.unknowns() == layout_.P)
+    enc_rows = warm->final_pass.ne.matrix().middleRows(qe, qa), full_left = 0;
   for (; it < options_.max_iterations && !converged; ++it) {
-    const bool weighted = robust && it > 0;
-    pass(st, weighted, false, pr);
+    const bool weighted = robust && (it > 0 || warm);
+    if (it > 0 && it % 10 == 0) full_left = std::max(full_left, 1);
+    const bool enc_full = qa == 0 || full_left > 0;
+    if (full_left > 0) --full_left;
+    pass(st, weighted, false, pr, -1, enc_full);
+    if (qa > 0) {
+      Eigen::MatrixXd& Nm = pr.ne.matrix_mut();
+      if (enc_full) {
+        enc_rows = Nm.middleRows(qe, qa);
+      } else {
+        Nm.middleRows(qe, qa) = enc_rows;
+        Nm.middleCols(qe, qa) = enc_rows.transpose();
+        // Right-hand side Σ w·v·rhs = (Σ w·v·aᵀ)·x − Σ w·v·e with the kept cross terms,
+        // x the current absolute sensor parameters (the tail is in increments, zero):
+        // the fixed point then satisfies the exact condition Σ w·v·e = 0.
+        Eigen::VectorXd xc = Eigen::VectorXd::Zero(layout_.P);
+        for (const Block& blk : layout_.blocks) {
+          for (int i = 0; i < 3; ++i) {
+            xc.segment<3>(blk.x0 + 3 * i) = blk.map.M.row(i).transpose();
+            xc[blk.x0 + 9 + i] = blk.map.b[i];
+          }
+          if (blk.accel) xc.segment<3>(blk.x0 + 12) = blk.r;
+        }
+        pr.ne.rhs_mut().segment(qe, qa) += enc_rows * xc;
+      }
+    }
+    hold_inactive_encoder_columns(layout_, pr.ne.matrix_mut(), &pr.ne.rhs_mut());
     double cost = 0;
     for (double v : pr.cost) cost += v;
     if (robust) {
@@ -621,7 +743,7 @@ RunOutput Engine::run(const std::vector<FitModel>& models) {
       if (big > limit) step *= limit / big;
       st.encoder += step;
       max_denc = big;
-      selfcal_->apply(st.encoder, motions);
+      selfcal_->apply(st.encoder, motions, layout_.encoder_active);
     }
     const bool steps_small = max_dtau < 1e-8 && max_dtilt < 1e-10 && max_denc < 1e-9;
     const bool cost_settled = std::abs(prev_cost - cost) <= 1e-9 * cost;
@@ -632,7 +754,8 @@ RunOutput Engine::run(const std::vector<FitModel>& models) {
   out.state = st;
   out.theta = theta;
   // Final pass at the solution: residuals, H, scores, excitation.
-  pass(st, robust, true, out.final_pass);
+  out.final_all_orders = final_all_orders_ && layout_.encoder_n > 0;
+  pass(st, robust, true, out.final_pass, out.final_all_orders ? layout_.encoder_n : -1);
   out.termination = converged ? Termination::converged : Termination::max_iterations;
   out.message = converged ? fmt::format("converged in {} iterations", it)
                           : fmt::format("no convergence in {} iterations", it);
@@ -655,7 +778,8 @@ void Engine::covariance(RunOutput& out) const {
   Eigen::VectorXd x;
   Eigen::MatrixXd J;
   theta_to_x(out.theta, x, &J);
-  const Eigen::MatrixXd H = pr.ne.matrix();
+  Eigen::MatrixXd H = pr.ne.matrix();
+  hold_inactive_encoder_columns(ly, H, nullptr);
   // Score covariance over time blocks, with the neighbouring blocks' cross terms at
   // Bartlett weight ½ (positive semi-definite) so correlation across a block edge counts.
   Eigen::MatrixXd S = Eigen::MatrixXd::Zero(P, P);
@@ -683,6 +807,64 @@ void Engine::covariance(RunOutput& out) const {
                                es.eigenvectors().transpose() * a.asDiagonal();
   out.cov_theta = Ainv * B * Ainv;
   out.cov_x = J * out.cov_theta * J.transpose();
+}
+
+// ------------------------------------------------------------------ choice of K
+
+EncoderOrderChoice Engine::choose_encoder_orders(const RunOutput& ro) const {
+  EncoderOrderChoice c;
+  const Layout& ly = layout_;
+  if (!selfcal_ || ly.encoder < 0) return c;
+  const int Kmax = selfcal_->harmonics(), per = selfcal_->prefix(1), q0 = ly.encoder, Q = ly.encoder_n;
+  c.orders = ly.encoder_orders;
+  PassResult own;
+  if (!ro.final_all_orders) pass(ro.state, options_.loss != RobustLoss::none, true, own, Q);
+  const PassResult& pr = ro.final_all_orders ? ro.final_pass : own;
+  const Equilibrated e = equilibrate(pr.ne.matrix());
+  if (!e.ok || pr.scores.size() < 3) return c;
+  // One Gauss–Newton step of the full model from the fitted state, and its sandwich
+  // covariance N⁻¹·S·N⁻¹ with S from the time blocks' scores (as covariance()).
+  const Eigen::VectorXd dx = e.d.asDiagonal() * e.ldlt.solve(e.d.asDiagonal() * pr.ne.rhs());
+  const int P = ly.P;
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(P, P);
+  for (std::size_t i = 0; i < pr.scores.size(); ++i) {
+    S.noalias() += pr.scores[i] * pr.scores[i].transpose();
+    if (i + 1 < pr.scores.size() && pr.score_log[i] == pr.score_log[i + 1]) {
+      const Eigen::MatrixXd x = pr.scores[i] * pr.scores[i + 1].transpose();
+      S.noalias() += 0.5 * (x + x.transpose());
+    }
+  }
+  const double nblocks = static_cast<double>(pr.scores.size());
+  S *= nblocks / (nblocks - 1.0);
+  // Only the encoder rows of N⁻¹ are needed: N⁻¹·E (E the encoder columns of I).
+  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(P, Q);
+  for (int q = 0; q < Q; ++q) E(q0 + q, q) = 1.0;
+  const Eigen::MatrixXd NinvE = e.d.asDiagonal() * e.ldlt.solve(e.d.asDiagonal() * E);
+  const Eigen::MatrixXd C = NinvE.transpose() * S * NinvE;  // Q × Q
+  Eigen::VectorXd p = ro.state.encoder;
+  if (p.size() != Q) p = Eigen::VectorXd::Zero(Q);
+  p += dx.segment(q0, Q);
+  c.wald.assign(static_cast<std::size_t>(Kmax), 0.0);
+  for (int k = 1; k <= Kmax; ++k) {
+    const int i0 = selfcal_->prefix(k - 1);
+    const Eigen::MatrixXd Ck = C.block(i0, i0, per, per);
+    const Eigen::VectorXd pk = p.segment(i0, per);
+    Eigen::LDLT<Eigen::MatrixXd> l(Ck);
+    if (l.info() != Eigen::Success || !l.isPositive()) continue;
+    const double w = pk.dot(l.solve(pk));
+    c.wald[static_cast<std::size_t>(k - 1)] = std::isfinite(w) ? std::max(w, 0.0) : 0.0;
+  }
+  c.penalty_per_order = per * std::log(nblocks);
+  c.criterion.assign(static_cast<std::size_t>(Kmax + 1), 0.0);
+  double best = std::numeric_limits<double>::infinity();
+  for (int K = 0; K <= Kmax; ++K) {
+    double ic = K * c.penalty_per_order;
+    for (int k = K + 1; k <= Kmax; ++k) ic += c.wald[static_cast<std::size_t>(k - 1)];
+    c.criterion[static_cast<std::size_t>(K)] = ic;
+    if (ic < best) best = ic, c.orders = K;
+  }
+  c.ok = true;
+  return c;
 }
 
 // ------------------------------------------------------------------ result

@@ -71,7 +71,8 @@ std::string fit_table(const FitSummary& sum) {
                        sc.residual.mean_abs[i]);
     }
   }
-  if (!sum.encoder.empty()) s += "encoder self-calibration (error of the reading, e = reading - true):\n" + encoder_harmonics_table(sum);
+  if (!sum.encoder_choice.empty()) s += sum.encoder_choice + "\n";
+  if (!sum.encoder.empty()) s += "encoder harmonics (error of the reading, e = reading - true):\n" + encoder_harmonics_table(sum);
   return s + detail::terms_table(sum);
 }
 

@@ -4,6 +4,11 @@
 #include <cmath>
 #include <fmt/format.h>
 #include <limits>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+
+#include <imucal/encoder_lut.hpp>
 
 #include <imucal/kinematics.hpp>
 #include <imucal/sensors.hpp>
@@ -126,6 +131,83 @@ Eigen::Vector3d calibrated(const Chosen& c, const Eigen::Vector3d& y, const std:
   return c.cal->map.apply(y);
 }
 
+// The fit's encoder self-calibration ("encoder_harmonics", calibration-json.md) as the
+// lookup tables the reference applies: e(φ) = Σ_k cos_deg·cos kφ + sin_deg·sin kφ in
+// the reading φ, on top of the table the options give for that axis. A harmonic series
+// fitted on top of a table the options lack cannot be applied as fitted: an error.
+Result<ValidationOptions> with_encoder_correction(const Calibration& c, const ValidationOptions& o,
+                                                  std::vector<std::string>& warnings) {
+  ValidationOptions out = o;
+  const auto it = c.extra.find("encoder_harmonics");
+  if (it == c.extra.end() || !o.use_encoder_correction) return out;
+  using Json = nlohmann::json;
+  Json j;
+  try {
+    j = Json::parse(it->second);
+  } catch (const Json::exception&) {
+    return fail(Errc::invalid_data, "encoder_harmonics: not valid JSON");
+  }
+  if (!j.is_object()) return fail(Errc::invalid_data, "encoder_harmonics: expected an object with keys x and/or y");
+  for (const auto& [key, a] : j.items()) {
+    const std::string where = "encoder_harmonics." + key;
+    if (key != "x" && key != "y") {
+      warnings.push_back(where + ": unknown encoder (expected x or y); ignored");
+      continue;
+    }
+    const auto numbers = [&](const char* name) -> Result<std::vector<double>> {
+      if (!a.is_object() || !a.contains(name) || !a[name].is_array())
+        return fail(Errc::invalid_data, where + "." + name + ": expected an array of numbers");
+      std::vector<double> v;
+      for (const auto& x : a[name]) {
+        if (!x.is_number() || !std::isfinite(x.get<double>()))
+          return fail(Errc::invalid_data, where + "." + name + ": expected an array of numbers");
+        v.push_back(x.get<double>());
+      }
+      return v;
+    };
+    auto orders = numbers("orders"), cs = numbers("cos_deg"), sn = numbers("sin_deg");
+    if (!orders) return std::unexpected(orders.error());
+    if (!cs) return std::unexpected(cs.error());
+    if (!sn) return std::unexpected(sn.error());
+    if (cs->size() != orders->size() || sn->size() != orders->size())
+      return fail(Errc::invalid_data, where + ": orders, cos_deg and sin_deg must have the same length");
+    for (double k : *orders)
+      if (k < 1 || k > 1024 || k != std::floor(k))
+        return fail(Errc::invalid_data, where + ".orders: expected integers from 1");
+    const bool on_table = a.contains("includes_given_table") && a["includes_given_table"].is_boolean() &&
+                          a["includes_given_table"].get<bool>();
+    auto& lut = key == "x" ? out.reference.encoder_lut_x : out.reference.encoder_lut_y;
+    if (on_table && !lut)
+      return fail(Errc::invalid_data,
+                  where + ": the harmonics were fitted on top of an encoder lookup table this run is not given; "
+                          "give that table (imucal-fit validate/apply --encoder-lut-" + key +
+                          "), or turn the encoder correction off (--no-encoder-correction)");
+    if (!on_table && lut)
+      warnings.push_back(where + ": the harmonics were fitted without a lookup table, and one is given for "
+                                 "this run; both are applied");
+    const int n = lut ? lut->counts_per_rev() : 4 * kEncoderCountsPerRev;
+    std::vector<double> e(static_cast<std::size_t>(n));
+    const double counts_per_deg = n / 360.0;
+    for (int i = 0; i < n; ++i) {
+      const double phi = 2 * kPi * i / n;
+      double v = lut ? lut->correction_counts()[static_cast<std::size_t>(i)] : 0.0;
+      for (std::size_t h = 0; h < orders->size(); ++h)
+        v += counts_per_deg * ((*cs)[h] * std::cos((*orders)[h] * phi) + (*sn)[h] * std::sin((*orders)[h] * phi));
+      e[static_cast<std::size_t>(i)] = v;
+    }
+    EncoderLutProvenance prov;
+    prov.axis = key;
+    prov.estimator = "calibration's encoder self-calibration";
+    try {
+      lut = std::make_shared<const EncoderLut>(std::move(e), std::move(prov));
+    } catch (const std::invalid_argument&) {
+      return fail(Errc::invalid_data, where + ": the correction is beyond an encoder table (|e| above 32767 "
+                                              "counts, or not finite)");
+    }
+  }
+  return out;
+}
+
 Result<detail::LogSamples> samples_for(const RunLog& log, const ValidationOptions& o,
                                        const std::vector<Chosen>& chosen) {
   std::vector<std::string> names;
@@ -139,15 +221,18 @@ Result<detail::LogSamples> samples_for(const RunLog& log, const ValidationOption
 
 }  // namespace
 
-Result<ValidationSummary> validate_calibration(const Calibration& c, const RunLog& log, const ValidationOptions& o) {
-  if (const auto err = o.validate(); !err.empty()) return fail(Errc::invalid_data, err);
+Result<ValidationSummary> validate_calibration(const Calibration& c, const RunLog& log, const ValidationOptions& vo) {
+  if (const auto err = vo.validate(); !err.empty()) return fail(Errc::invalid_data, err);
+  ValidationSummary out;
+  auto eo = with_encoder_correction(c, vo, out.warnings);
+  if (!eo) return std::unexpected(eo.error());
+  const ValidationOptions& o = *eo;
   auto chosen = choose(c, log, o);
   if (!chosen) return std::unexpected(chosen.error());
   auto ls = samples_for(log, o, *chosen);
   if (!ls) return std::unexpected(ls.error());
   const Eigen::Vector3d up = up_base<double>(c.base_tilt_rad);
   const Eigen::Matrix<double, 3, 2> upJ = detail::up_jacobian(c.base_tilt_rad);
-  ValidationSummary out;
   out.rows = log.rows();
   auto temps = temperatures(log, *ls, *chosen, out.warnings);
   if (!temps) return std::unexpected(temps.error());
@@ -189,8 +274,12 @@ std::string ValidationSummary::table() const {
   return s;
 }
 
-Result<RunLog> apply_calibration(const Calibration& c, const RunLog& log, const ValidationOptions& o) {
-  if (const auto err = o.validate(); !err.empty()) return fail(Errc::invalid_data, err);
+Result<RunLog> apply_calibration(const Calibration& c, const RunLog& log, const ValidationOptions& vo) {
+  if (const auto err = vo.validate(); !err.empty()) return fail(Errc::invalid_data, err);
+  std::vector<std::string> warnings;
+  auto eo = with_encoder_correction(c, vo, warnings);
+  if (!eo) return std::unexpected(eo.error());
+  const ValidationOptions& o = *eo;
   auto chosen = choose(c, log, o);
   if (!chosen) return std::unexpected(chosen.error());
   auto ls = samples_for(log, o, *chosen);
@@ -214,7 +303,6 @@ Result<RunLog> apply_calibration(const Calibration& c, const RunLog& log, const 
   out.set("y_angle_meas", std::move(ay));
   const Eigen::Vector3d up = up_base<double>(c.base_tilt_rad);
   const Eigen::Matrix<double, 3, 2> upJ = detail::up_jacobian(c.base_tilt_rad);
-  std::vector<std::string> warnings;
   auto temps = temperatures(log, *ls, *chosen, warnings);
   if (!temps) return std::unexpected(temps.error());
   if (o.log)
