@@ -301,7 +301,10 @@ TEST(FaultRecording, ReconnectAfterAResetResumesTheLogWithAMarkedGap) {
   auto log = imucal::read_run_log(ro.csv_path, {}, &report);
   ASSERT_TRUE(log) << log.error().what();
   EXPECT_TRUE(report.warnings.empty());
-  ASSERT_EQ(log->row_comments.size(), 1u);
+  // The gap, then the recorder's final stop line (a recording that ended normally).
+  ASSERT_EQ(log->row_comments.size(), 2u);
+  EXPECT_EQ(log->row_comments[1].key, "stop");
+  EXPECT_EQ(log->recording_end, imucal::RecordingEnd::complete);
   const auto& gap = log->row_comments[0];
   EXPECT_EQ(gap.key, "gap");
   EXPECT_NE(gap.value.find("reconnected after device_fault"), std::string::npos);

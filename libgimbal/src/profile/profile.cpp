@@ -72,6 +72,14 @@ constexpr Invisible kInvisible[] = {
     {"\xE2\x80\xAF", "U+202F"}, {"\xE2\x80\x8C", "U+200C"}, {"\xE2\x80\x8D", "U+200D"},
 };
 
+// " (the line holds a <U+00A0>, which does not separate fields)" when it does; else "".
+std::string invisible_hint(std::string_view line) {
+  for (const auto& inv : kInvisible)
+    if (line.find(inv.utf8) != std::string_view::npos)
+      return fmt::format(" (the line holds a <{}>, which does not separate fields)", inv.name);
+  return {};
+}
+
 std::string quoted(std::string_view s) {
   constexpr std::size_t kMax = 40;
   const std::string_view head = s.substr(0, kMax);
@@ -172,7 +180,8 @@ class Parser {
                                periodic ? "index x_mode x_value y_mode y_value time_s"
                                         : (p.kind == ProfileKind::seq_angle ? "index x_angle_deg y_angle_deg"
                                                                             : "index x_rate_dps y_rate_dps"),
-                               f.size()));
+                               f.size()) +
+                   invisible_hint(line));
       const auto index = to_integer(f[0]);
       if (!index) return err(fmt::format("index: expected an integer, got {}", quoted(f[0])));
       if (*index != static_cast<long long>(expected_index))
