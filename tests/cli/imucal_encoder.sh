@@ -21,9 +21,11 @@ grep -q "int16_t" "$tmp/lut_x.h"
 check "C header carries an int16_t table" 0 $?
 
 "$bin/imucal-synth" -o "$tmp/run.csv" --truth-out "$tmp/truth.json" --encoder-error-deg 2 --no-mag --seed 3 2>/dev/null
-"$bin/imucal-fit" "$tmp/run.csv" --truth "$tmp/truth.json" -q >"$tmp/raw.txt" 2>&1
+# Self-calibration off in both: this compares the tables alone (the default fit
+# would correct the encoder itself; imucal_fit_selfcal.sh checks that).
+"$bin/imucal-fit" "$tmp/run.csv" --truth "$tmp/truth.json" -q --encoder-harmonics 0 >"$tmp/raw.txt" 2>&1
 check "fit without tables" 0 $?
-"$bin/imucal-fit" "$tmp/run.csv" --truth "$tmp/truth.json" -q \
+"$bin/imucal-fit" "$tmp/run.csv" --truth "$tmp/truth.json" -q --encoder-harmonics 0 \
   --encoder-lut-x "$tmp/lut-x.csv" --encoder-lut-y "$tmp/lut_y.h" >"$tmp/lut.txt" 2>&1
 check "fit with tables (CSV for x, C header for y)" 0 $?
 raw=$(worst_scale "$tmp/raw.txt") lut=$(worst_scale "$tmp/lut.txt")
