@@ -67,6 +67,11 @@ if(GIMBALCAL_BUILD_TOOLS)
       # A minute of real time over a PTY: not repeated under the sanitizers.
       set_tests_properties(cli.${_n} PROPERTIES LABELS "system;slow")
     endif()
+    if(_n MATCHES "^(end_to_end|gimbal_liveview|gimbal_safety|gimbal_faults)$")
+      # Real-time runs over PTYs with SCHED_FIFO loops and their own simulators: two of
+      # them at once on a 2-core machine starve each other's gimbal-sim (a lost link).
+      set_tests_properties(cli.${_n} PROPERTIES RESOURCE_LOCK realtime_pty)
+    endif()
   endforeach()
 endif()
 

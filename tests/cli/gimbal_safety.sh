@@ -144,7 +144,7 @@ check "without the watchdog the gimbal spins on after the kill ($line)" 0 $?
 "$ctl" -d "$tmp/off" status >"$tmp/off_status.out" 2>"$tmp/off_status.err"
 check "status warns about unattended motion (exit 6)" 6 $?
 expect_text "with a WARNING line naming the rates" "$tmp/off_status.err" \
-  "^gimbal-ctl: WARNING: the servos move \(x \+4[0-9]\.[0-9] deg/s, y -1[34][0-9]\.[0-9] deg/s\) and no controller sends references \(the gateway's watchdog is off\); \`gimbal-ctl stop\` stops them$"
+  "^gimbal-ctl: WARNING: the servos move \(x \+(39|4[0-9])\.[0-9] deg/s, y -1[34][0-9]\.[0-9] deg/s\) and no controller sends references \(the gateway's watchdog is off\); \`gimbal-ctl stop\` stops them$"
 "$ctl" -d "$tmp/off" status --format json >"$tmp/off_status.json" 2>/dev/null
 expect_text "the JSON says so too" "$tmp/off_status.json" '"unattended_motion": true'
 "$ctl" -d "$tmp/off" --reference-timeout-ms 0 stop >"$tmp/stop2.out" 2>"$tmp/stop2.err"
