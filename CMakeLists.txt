@@ -5,7 +5,10 @@ project(GimbalCal VERSION 0.1.0 LANGUAGES CXX
 # A compiler cache speeds up rebuilds where one is installed; the build never needs it.
 find_program(GIMBALCAL_CCACHE ccache)
 if(GIMBALCAL_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
-  set(CMAKE_CXX_COMPILER_LAUNCHER "${GIMBALCAL_CCACHE}")
+  # Paths inside the source tree are hashed relative to the build folder, so a clone
+  # anywhere else (a fresh CI checkout) reuses the objects of another.
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${CMAKE_SOURCE_DIR} CCACHE_NOHASHDIR=1
+                                  "${GIMBALCAL_CCACHE}")
 endif()
 
 # Vendored with add_subdirectory(): build only the libraries by default.
