@@ -22,6 +22,6 @@ int main(int argc, char** argv) {
       ++files;
     }
   }
-  std::printf("replayed %zu inputs: 1 passed, 0 failed\n", files);
+  std::printf("replayed %zu inputs, none failed a check\n", files);
   return files > 0 ? 0 : 1;
 }

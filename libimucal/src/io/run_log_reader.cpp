@@ -262,12 +262,14 @@ Result<void> Reader::parse_header(const Line& line) {
                                     " (a data line?)");
     Kind kind = strict(name) ? Kind::strict : Kind::lenient;
     // Spreadsheets leave columns without a name (often trailing). A name that
-    // holds a separator (quoted) or starts with '#' or '"' would not read back
-    // from the exact writer's comma-separated header: not a run-log column.
+    // holds a separator (quoted) or starts with '#', '"' or '%' would not read
+    // back from the exact writer's comma-separated header ('%' first marks a
+    // MATLAB-style log): not a run-log column.
     if (name.empty()) {
       kind = Kind::ignored;
       dropped_.push_back({c - 1, where + " (no name)"});
-    } else if (name.find_first_of(",;\t\n") != std::string::npos || name.front() == '#' || name.front() == '"') {
+    } else if (name.find_first_of(",;\t\n") != std::string::npos || name.front() == '#' || name.front() == '"' ||
+               name.front() == '%') {
       kind = Kind::ignored;
       dropped_.push_back({c - 1, where + " (" + quote(name) + ": not a column name)"});
     } else if (auto [it, fresh] = seen.emplace(name, c); !fresh) {
