@@ -995,6 +995,8 @@ bool looks_like_matlab(std::string_view text) {
     while (!l.empty() && (l.front() == ' ' || l.front() == '\t' || l.front() == '\r')) l.remove_prefix(1);
     if (l.empty()) continue;
     if (l.front() == '%') return true;  // a CSV log's comments start with '#'
+    // A CSV log that declares its format is one, whatever its column names look like.
+    if (l.starts_with("# format: gimbal-log")) return false;
     if (l.front() == '#') continue;
     if (!ident_start(l.front())) return false;
     std::size_t i = 0;
