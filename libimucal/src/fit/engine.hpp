@@ -121,7 +121,16 @@ class Engine {
   // nq: encoder columns accumulated (-1: the active ones). enc_normal = false: the
   // encoder columns enter the right-hand side and the scores only, their rows of N
   // are left zero (the caller supplies them from an earlier pass).
-  void pass(const State& st, bool weighted, bool final, PassResult& out, int nq = -1, bool enc_normal = true) const;
+  // stride > 1: a thinned pass over every stride-th chunk of kThinChunk samples
+  // (the warm-up iterations of run()); its sums are not scaled.
+  void pass(const State& st, bool weighted, bool final, PassResult& out, int nq = -1, bool enc_normal = true,
+            int stride = 1) const;
+  static constexpr std::size_t kThinChunk = 64;
+  // run()'s warm-up: about this many samples, for at most this many iterations.
+  static constexpr std::size_t kThinSamples = 16384;
+  static constexpr int kMaxThinIterations = 20;
+  int thin_stride() const;  // 1: the logs are short, no warm-up
+  Eigen::VectorXd current_x() const;
   bool solve_affine(const NormalEquations& ne, Eigen::VectorXd& x, double& rcond) const;
   // Minimises the normal equations' quadratic over the models' parameters (NLopt);
   // returns x(θ) and sets theta. `previous` is the last iteration's θ, if any.

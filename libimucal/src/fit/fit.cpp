@@ -113,7 +113,7 @@ double loss_value(RobustLoss l, double u, double c) {
 // ------------------------------------------------------------------ one pass
 
 void Engine::pass(const State& st, bool weighted, bool final, PassResult& out, int nq_accumulate,
-                  bool enc_normal) const {
+                  bool enc_normal, int stride) const {
   const int P = layout_.P;
   if (out.ne.unknowns() != P) out.ne = NormalEquations(P);
   out.ne.clear();
@@ -149,7 +149,14 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out, i
                                                     : std::min(nq_accumulate, layout_.encoder_n);
   const int q0 = layout_.encoder;
   Eigen::Matrix<double, 6, Eigen::Dynamic> encJ(6, nq);
-  Eigen::Matrix<double, 9, Eigen::Dynamic> encR(9, nq);
+  // The encoder columns act through the six state components (angle, rate and
+  // acceleration of each axis): a row's columns are d6ᵀ·encJ with d6 its derivative
+  // along the state (3×6 per block, D6), so the encoder block itself is accumulated
+  // as Σ encJᵀ·W6·encJ with W6 = Σ w·d6·d6ᵀ over the sample's rows (6×6), not as a
+  // rank update with every row's nq columns.
+  Eigen::Matrix<double, 9, 6> P9;
+  Eigen::Matrix<double, 3, 6> D6;
+  Eigen::Matrix<double, 6, 6> W6;
   Eigen::Matrix<double, 3, Eigen::Dynamic> encD(3, nq);
   Eigen::Matrix<double, 1, Eigen::Dynamic> encV(1, nq);
   // Their sums in the structure of the rows, as the sensor blocks': per block and axis
@@ -167,8 +174,11 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out, i
   }
   Eigen::MatrixXd encEE = Eigen::MatrixXd::Zero(nq, nq);
   Eigen::VectorXd encR_rhs = Eigen::VectorXd::Zero(nq);
-  Eigen::MatrixXd encRows(nq > 0 ? 3 * nb : 0, nq);
-  int enc_rows = 0;
+  // encJ's nonzeros per column, and W6·encJ's rows of each axis (x: encV6, y: encV6x).
+  Eigen::Matrix<double, 3, Eigen::Dynamic> encU(3, nq), encV6(3, nq), encV6x(3, nq);
+  bool enc_rows = false;
+  std::vector<int> axis(static_cast<std::size_t>(nq));
+  for (int q = 0; q < nq; ++q) axis[static_cast<std::size_t>(q)] = selfcal_->axis_of(q);
 
   // Normal equations per sensor block in their structure: the three rows of a sample
   // share z = [y, 1]; s_i holds the shared columns (accelerometer: lever arm, tilt, τ;
@@ -282,7 +292,8 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out, i
     EncAcc& ea = eacc[b];
     ea.Z[i].noalias() += wz * encV;
     for (int r = 0; r < ns; ++r) ea.S.row(r) += (w * sv[r]) * encV;
-    encRows.row(enc_rows++) = std::sqrt(w) * encV;
+    W6.noalias() += (w * D6.row(i).transpose()) * D6.row(i);
+    enc_rows = true;
     if (blk.terms.ne)
       for (int a = 0; a < trows.n[i]; ++a) {
         const int col = blk.terms.xe + trows.idx[i][a];
@@ -304,17 +315,33 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out, i
     // Kept across passes: a fresh 48 MB vector per pass (10 min at 250 Hz) was zeroed
     // and page-faulted in every pass, a third of a plain fit's time.
     std::vector<SmoothAccelTerms>& terms = accel_terms_;
+    const std::size_t nj = ls.k.size();
+    // A thinned pass (stride > 1) takes every stride-th chunk of consecutive samples,
+    // so that the filter windows of a chunk overlap and few rows need the terms.
+    const std::size_t chunk = stride > 1 ? kThinChunk : nj;
+    const std::size_t step = chunk * static_cast<std::size_t>(std::max(stride, 1));
     if (matched) {
       if (terms.size() < m.size()) terms.resize(m.size());
-      for (std::size_t k = 0; k < m.size(); ++k) {
-        const ShiftedState ss = state_at(m, k, m.t_s[k] + tau);
-        ReferenceAt ref;
-        evaluate_reference(ss, up, upJ, g, true, ref);
-        terms[k] = smooth_accel_terms(ss, ref);
+      std::size_t done = 0;  // rows below this already hold this pass's terms
+      for (std::size_t j0 = 0; j0 < nj; j0 += step) {
+        const std::size_t j1 = std::min(j0 + chunk, nj) - 1;
+        const std::size_t lo = std::max(done, ls.k[j0] >= half ? ls.k[j0] - half : 0);
+        const std::size_t hi = std::min(m.size(), ls.k[j1] + half + 1);
+        for (std::size_t k = lo; k < hi; ++k) {
+          const ShiftedState ss = state_at(m, k, m.t_s[k] + tau);
+          ReferenceAt ref;
+          evaluate_reference(ss, up, upJ, g, true, ref);
+          terms[k] = smooth_accel_terms(ss, ref);
+        }
+        done = std::max(done, hi);
       }
     }
     long block_id = std::numeric_limits<long>::min();
-    for (std::size_t j = 0; j < ls.k.size(); ++j) {
+    for (std::size_t j = 0; j < nj; ++j) {
+      if (j % step == chunk) {
+        j += step - chunk - 1;  // skip to the next chunk
+        continue;
+      }
       const std::size_t k = ls.k[j];
       if (final) {
         const long id = static_cast<long>(std::floor((m.t_s[k] - m.t_s.front()) / options_.correlation_block_s));
@@ -332,8 +359,9 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out, i
       evaluate_reference(ss, up, upJ, g, any_accel || layout_.need_force, ref);
       if (nq > 0) {
         selfcal_->state_jacobian(L, m, k, m.t_s[k] + tau, nq, encJ);
-        encR.noalias() = reference_state_partials(ss, up, g) * encJ;  // d(ω, α, g_up)/dp
-        enc_rows = 0;
+        P9 = reference_state_partials(ss, up, g);  // d(ω, α, g_up)/d(state)
+        W6.setZero();
+        enc_rows = false;
       }
       // The unfiltered reference is kept for the residual statistics of the unfiltered
       // samples, and for the gyros' g-sensitivity (their kernel is not the accelerometers').
@@ -344,9 +372,10 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out, i
         filter_accel_reference(terms, k, kernel, ss, ref);
       }
       // d f(a)/dp, the specific force at the point a along the encoder parameters.
-      const auto force_partial = [&](const Eigen::Vector3d& w, const Eigen::Vector3d& a, int q) -> Eigen::Vector3d {
-        const Eigen::Vector3d dw = encR.block<3, 1>(0, q), da = encR.block<3, 1>(3, q);
-        return dw.cross(w.cross(a)) + w.cross(dw.cross(a)) + da.cross(a) + encR.block<3, 1>(6, q);
+      // d f(a)/d(state component s), the specific force at the point a.
+      const auto force_partial = [&](const Eigen::Vector3d& w, const Eigen::Vector3d& a, int s) -> Eigen::Vector3d {
+        const Eigen::Vector3d dw = P9.block<3, 1>(0, s), da = P9.block<3, 1>(3, s);
+        return dw.cross(w.cross(a)) + w.cross(dw.cross(a)) + da.cross(a) + P9.block<3, 1>(6, s);
       };
       for (std::size_t b = 0; b < nb; ++b) {
         const Block& blk = layout_.blocks[b];
@@ -374,19 +403,20 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out, i
             Eigen::Vector3d arm[3] = {blk.r, blk.r, blk.r};
             if (with_terms && blk.terms.es >= 0)
               for (int i = 1; i < 3; ++i) arm[i] += blk.terms.p.segment<3>(blk.terms.es + 3 * (i - 1));
-            for (int q = 0; q < nq; ++q) {
+            for (int q = 0; q < 6; ++q) {
               const Eigen::Vector3d d0 = force_partial(w, arm[0], q);
-              for (int i = 0; i < 3; ++i) encD(i, q) = arm[i] == arm[0] ? d0[i] : force_partial(w, arm[i], q)[i];
+              for (int i = 0; i < 3; ++i) D6(i, q) = arm[i] == arm[0] ? d0[i] : force_partial(w, arm[i], q)[i];
             }
           } else {
-            encD = encR.topRows<3>();
+            D6 = P9.topRows<3>();
             if (with_terms && blk.terms.eg >= 0) {
               // ω_cal gains G·f: its part along p.
               Eigen::Matrix3d G;
               for (int i = 0; i < 3; ++i) G.row(i) = blk.terms.p.segment<3>(blk.terms.eg + 3 * i).transpose();
-              for (int q = 0; q < nq; ++q) encD.col(q) -= G * force_partial(w, blk.terms.g_position, q);
+              for (int q = 0; q < 6; ++q) D6.col(q) -= G * force_partial(w, blk.terms.g_position, q);
             }
           }
+          encD.noalias() = D6 * encJ;
         }
         const Eigen::Vector4d z(y[0], y[1], y[2], 1.0);
         for (int i = 0; i < 3; ++i) {
@@ -459,8 +489,24 @@ void Engine::pass(const State& st, bool weighted, bool final, PassResult& out, i
           out.ref_sq[b] += refv * refv.transpose();
         }
       }
-      if (enc_rows > 0)
-        encEE.selfadjointView<Eigen::Lower>().rankUpdate(encRows.topRows(enc_rows).transpose());
+      if (enc_rows) {
+        // encJ has three nonzeros per column, (angle, rate, acceleration) of its axis:
+        // E(q, p) = Σ_st U(s, q)·W6(2s + a_q, 2t + a_p)·U(t, p); the lower triangle only.
+        for (int q = 0; q < nq; ++q)
+          for (int si = 0; si < 3; ++si) encU(si, q) = encJ(2 * si + axis[q], q);
+        for (int p = 0; p < nq; ++p)
+          for (int a = 0; a < 2; ++a)
+            for (int si = 0; si < 3; ++si) {
+              double v = 0;
+              for (int t = 0; t < 3; ++t) v += W6(2 * si + a, 2 * t + axis[p]) * encU(t, p);
+              (a == 0 ? encV6 : encV6x)(si, p) = v;
+            }
+        for (int p = 0; p < nq; ++p)
+          for (int q = p; q < nq; ++q) {
+            const auto& v = axis[q] == 0 ? encV6 : encV6x;
+            encEE(q, p) += encU(0, q) * v(0, p) + encU(1, q) * v(1, p) + encU(2, q) * v(2, p);
+          }
+      }
     }
     scatter(xt);
     if (final && block_id != std::numeric_limits<long>::min()) {
@@ -581,6 +627,25 @@ bool Engine::solve_affine(const NormalEquations& ne, Eigen::VectorXd& x, double&
 
 // ------------------------------------------------------------------ the loop
 
+// The current point in x: absolute sensor parameters, the tail (increments) zero.
+Eigen::VectorXd Engine::current_x() const {
+  Eigen::VectorXd xc = Eigen::VectorXd::Zero(layout_.P);
+  for (const Block& blk : layout_.blocks) {
+    for (int i = 0; i < 3; ++i) {
+      xc.segment<3>(blk.x0 + 3 * i) = blk.map.M.row(i).transpose();
+      xc[blk.x0 + 9 + i] = blk.map.b[i];
+    }
+    if (blk.accel) xc.segment<3>(blk.x0 + 12) = blk.r;
+  }
+  return xc;
+}
+
+int Engine::thin_stride() const {
+  std::size_t n = 0;
+  for (const auto& l : logs_) n += l.k.size();
+  return n >= 4 * kThinSamples ? static_cast<int>(n / kThinSamples) : 1;
+}
+
 namespace {
 
 // Encoder columns held at zero: decoupled unit rows, so the solve leaves them at zero.
@@ -642,16 +707,24 @@ RunOutput Engine::run(const std::vector<FitModel>& models, const RunOutput* warm
   const int qa = layout_.encoder_active, qe = layout_.encoder;
   Eigen::MatrixXd enc_rows;  // qa × P
   int full_left = 2;
+  int thin_iterations = 0;
+  Eigen::VectorXd prev_step;  // the last step of the tail
+  bool thin_switched = false;
   if (qa > 0 && warm && warm->final_all_orders && warm->layout.P == layout_.P &&
       warm->final_pass.ne.unknowns() == layout_.P)
     enc_rows = warm->final_pass.ne.matrix().middleRows(qe, qa), full_left = 0;
+  // Warm-up on a thinned subset: a long log's first iterations, far from the
+  // solution, run on every stride-th chunk of samples; then the full passes start
+  // from its solution and need two or three steps instead of five to seven.
+  int stride = thin_stride();
   for (; it < options_.max_iterations && !converged; ++it) {
+    const bool thin = stride > 1;
     const bool weighted = robust && (it > 0 || warm);
-    if (it > 0 && it % 10 == 0) full_left = std::max(full_left, 1);
-    const bool enc_full = qa == 0 || full_left > 0;
-    if (full_left > 0) --full_left;
-    pass(st, weighted, false, pr, -1, enc_full);
-    if (qa > 0) {
+    if (!thin && it > 0 && it % 10 == 0) full_left = std::max(full_left, 1);
+    const bool enc_full = thin || qa == 0 || full_left > 0;
+    if (!thin && full_left > 0) --full_left;
+    pass(st, weighted, false, pr, -1, enc_full, stride);
+    if (qa > 0 && !thin) {
       Eigen::MatrixXd& Nm = pr.ne.matrix_mut();
       if (enc_full) {
         enc_rows = Nm.middleRows(qe, qa);
@@ -661,15 +734,7 @@ RunOutput Engine::run(const std::vector<FitModel>& models, const RunOutput* warm
         // Right-hand side Σ w·v·rhs = (Σ w·v·aᵀ)·x − Σ w·v·e with the kept cross terms,
         // x the current absolute sensor parameters (the tail is in increments, zero):
         // the fixed point then satisfies the exact condition Σ w·v·e = 0.
-        Eigen::VectorXd xc = Eigen::VectorXd::Zero(layout_.P);
-        for (const Block& blk : layout_.blocks) {
-          for (int i = 0; i < 3; ++i) {
-            xc.segment<3>(blk.x0 + 3 * i) = blk.map.M.row(i).transpose();
-            xc[blk.x0 + 9 + i] = blk.map.b[i];
-          }
-          if (blk.accel) xc.segment<3>(blk.x0 + 12) = blk.r;
-        }
-        pr.ne.rhs_mut().segment(qe, qa) += enc_rows * xc;
+        pr.ne.rhs_mut().segment(qe, qa) += enc_rows * current_x();
       }
     }
     hold_inactive_encoder_columns(layout_, pr.ne.matrix_mut(), &pr.ne.rhs_mut());
@@ -713,6 +778,7 @@ RunOutput Engine::run(const std::vector<FitModel>& models, const RunOutput* warm
       theta = xs;
     }
     // Update the state.
+    const Eigen::VectorXd x_before = current_x();
     double max_dtau = 0, max_dtilt = 0;
     for (Block& b : layout_.blocks) {
       for (int i = 0; i < 3; ++i) {
@@ -722,14 +788,36 @@ RunOutput Engine::run(const std::vector<FitModel>& models, const RunOutput* warm
       if (b.accel) b.r = x.segment<3>(b.x0 + 12);
       if (b.terms.ne) b.terms.p += x.segment(b.terms.xe, b.terms.ne);
     }
+    // The steps of the state (tilt, τ, encoder). Gauss–Newton converges only linearly
+    // in τ (on the gimbal's runs each step is a near-constant fraction r ≈ 0.12 of the
+    // last, with or without the matched filter and the encoder terms). Where a
+    // component's step is such a fraction of its last one, it is stretched to the
+    // geometric sum, 1/(1 − r) (Aitken's Δ², component-wise); the next step shows
+    // whether that was right, and Gauss–Newton corrects it if not.
+    const int ntail = layout_.P - layout_.tail_x0;
+    Eigen::VectorXd stretch = Eigen::VectorXd::Ones(ntail);
+    const Eigen::VectorXd sstep = x.segment(layout_.tail_x0, ntail);
+    bool any_stretch = false;
+    if (!robust && !thin_switched && prev_step.size() == ntail) {
+      const double global = sstep.dot(prev_step) / std::max(prev_step.squaredNorm(), 1e-300);
+      for (int i = 0; i < ntail && global > -0.5 && global < 0.5; ++i) {
+        if (prev_step[i] == 0) continue;
+        const double r = sstep[i] / prev_step[i];
+        if (r > 0.02 && r < 0.5) stretch[i] = 1.0 / (1.0 - r), any_stretch = true;
+      }
+    }
+    // The step after a stretch has other ratios: start the comparison afresh.
+    prev_step = any_stretch ? Eigen::VectorXd() : sstep;
+    thin_switched = false;
+    const auto stretched = [&](int xi) { return x[xi] * stretch[xi - layout_.tail_x0]; };
     if (layout_.tilt >= 0) {
-      const Eigen::Vector2d step = x.segment<2>(layout_.tilt);
+      const Eigen::Vector2d step(stretched(layout_.tilt), stretched(layout_.tilt + 1));
       st.tilt += step;
       max_dtilt = step.cwiseAbs().maxCoeff();
     }
     for (std::size_t L = 0; L < logs_.size(); ++L)
       if (layout_.tau[L] >= 0) {
-        const double step = x[layout_.tau[L]];
+        const double step = stretched(layout_.tau[L]);
         st.tau[L] = std::clamp(st.tau[L] + step, -bound, bound);
         max_dtau = std::max(max_dtau, std::abs(step));
       }
@@ -738,17 +826,42 @@ RunOutput Engine::run(const std::vector<FitModel>& models, const RunOutput* warm
     double max_denc = 0;
     if (layout_.encoder >= 0) {
       // A step beyond a few degrees is outside the linearisation; cut it.
-      Eigen::VectorXd step = x.segment(layout_.encoder, layout_.encoder_n);
+      Eigen::VectorXd step(layout_.encoder_n);
+      for (int q = 0; q < layout_.encoder_n; ++q) step[q] = stretched(layout_.encoder + q);
       const double limit = 5.0 * kDegToRad, big = step.cwiseAbs().maxCoeff();
       if (big > limit) step *= limit / big;
       st.encoder += step;
       max_denc = big;
       selfcal_->apply(st.encoder, motions, layout_.encoder_active);
     }
-    const bool steps_small = max_dtau < 1e-8 && max_dtilt < 1e-10 && max_denc < 1e-9;
+    // Converged: the steps are below absolute floors, or the whole step (sensor
+    // parameters and state) moved the solution by at most 1 % of its standard error,
+    // in the normal equations' own metric (ΔᵀNΔ / s² ≤ 1e-4); the distance left to the
+    // fixed point is then a fraction r of that. The thinned warm-up stops at 10 %.
+    Eigen::VectorXd dx = current_x() - x_before;
+    for (int i = layout_.tail_x0; i < layout_.P; ++i) dx[i] = stretched(i);
+    // The sensors' residuals are in their own units (rad/s, m/s²): the metric takes
+    // the smallest residual variance of any sensor axis, the strictest scale.
+    double s2 = std::numeric_limits<double>::infinity();
+    for (std::size_t b = 0; b < pr.n.size(); ++b)
+      if (pr.n[b] > 0) s2 = std::min(s2, pr.sum_sq[b].minCoeff() / static_cast<double>(pr.n[b]));
+    // Noise-free data (s² = 0): only the floors apply.
+    const double moved = s2 > 0 && std::isfinite(s2) ? dx.dot(pr.ne.matrix() * dx) / s2
+                                                     : std::numeric_limits<double>::infinity();
+    const bool steps_small = (max_dtau < 1e-8 && max_dtilt < 1e-10 && max_denc < 1e-9) ||
+                             moved <= (thin ? 1e-2 : 1e-4);
     const bool cost_settled = std::abs(prev_cost - cost) <= 1e-9 * cost;
     converged = it >= 1 && steps_small && (!robust || cost_settled);
     prev_cost = cost;
+    if (thin && (converged || ++thin_iterations >= kMaxThinIterations)) {
+      // On to the full data: its first pass accumulates the encoder rows afresh (the
+      // state has moved since any kept ones), and the cost is on another scale.
+      stride = 1;
+      converged = false;
+      full_left = std::max(full_left, 1);
+      prev_cost = std::numeric_limits<double>::infinity();
+      thin_switched = true;
+    }
   }
   out.iterations = it;
   out.state = st;
