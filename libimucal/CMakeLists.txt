@@ -22,3 +22,9 @@ else()
   target_link_libraries(imucal PRIVATE NLopt::nlopt_cxx)
 endif()
 gimbalcal_target_defaults(imucal)
+
+# The fit's passes run small fixed-size Eigen products per sample; at -O2 GCC leaves
+# many of them as out-of-line calls. -O3 (optimised builds only) inlines them.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(src/fit/fit.cpp PROPERTIES COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O3>")
+endif()
