@@ -13,6 +13,20 @@ check "fit succeeds" 0 $?
 expect_text "table has every fitted sensor" "$tmp/out.txt" "^gyr2 "
 expect_text "table header names units" "$tmp/out.txt" "lever\[mm\].*mean_abs"
 expect_text "truth comparison printed" "$tmp/out.txt" "errors against truth"
+# One angle unit per table, named in its first line: the fit table deg, the truth table
+# mrad, the magnetometer deg; the truth table labels the tilt as fitted, its error apart.
+expect_text "fit table says its angle unit" "$tmp/out.txt" "^angles in deg; gravity .* base tilt x [-+][0-9.]+±[0-9.]+ deg"
+expect_text "truth table says its angle unit" "$tmp/out.txt" "^errors against truth \(angles in mrad\)$"
+expect_text "magnetometer says its angle unit" "$tmp/out.txt" "^comp \(normalised\): .*angles in deg$"
+awk '/^angles in deg/ {t = 1} /^magnetometer:/ {t = 0} t && /mrad/ {bad = bad " fit:" NR}
+     /^errors against truth/ {u = 1} u && /deg/ {bad = bad " truth:" NR}
+     END {if (bad != "") {print "mixed units at lines" bad; exit 1}}' "$tmp/out.txt"
+check "no other angle unit inside a table" 0 $?
+# The synthetic tilt is (1.5, -0.8) mrad; the fitted one is the fit table's, in mrad.
+awk '/^angles in deg; gravity/ {x = $10; y = $13; sub(/±.*/, "", x); sub(/±.*/, "", y); fx = x * 3.14159265358979 / 0.18; fy = y * 3.14159265358979 / 0.18}
+     /^base tilt \[mrad\]: fitted/ {gsub(/[,;]/, ""); ok = ($6 - fx)^2 < 0.003^2 && ($8 - fy)^2 < 0.003^2 && $11 == "+1.500" && $13 == "-0.800" && ($16 - ($6 - $11))^2 < 1.5e-6}
+     END {exit !ok}' "$tmp/out.txt"
+check "truth table: fitted tilt = the fit table's, truth (1.5, -0.8) mrad, error their difference" 0 $?
 expect_text "magnetometer fitted in the same run" "$tmp/out.txt" "^magnetometer: converged"
 grep -q '"format": "imucal-calibration/1"' "$tmp/cal.json"
 check "calibration JSON written with its format tag" 0 $?

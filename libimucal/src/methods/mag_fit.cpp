@@ -212,16 +212,16 @@ std::string MagFitSummary::brief() const {
 std::string MagFitSummary::full() const {
   std::string s = brief() + "\n";
   const auto& c = calibration;
-  s += fmt::format("\ncomp ({}): calibrated = M·raw + b, into S\n", unit);
+  s += fmt::format("\ncomp ({}): calibrated = M·raw + b, into S; angles in deg\n", unit);
   for (int i = 0; i < 3; ++i)
     s += fmt::format("  M[{}] = {:14.7e} {:14.7e} {:14.7e}   b = {:10.4f}\n", i, c.map.M(i, 0), c.map.M(i, 1),
                      c.map.M(i, 2), c.map.b[i]);
   const AffineDecomposition d = decompose(c.map.M);
   s += fmt::format(
-      "  scale {:.6g} {:.6g} {:.6g} {}/count; non-orthogonality {:.3f} {:.3f} {:.3f} mrad; "
-      "mounting (Euler xyz) {:.3f} {:.3f} {:.3f} deg\n",
-      d.scale[0], d.scale[1], d.scale[2], unit, d.nonorthogonality_rad[0] * 1e3, d.nonorthogonality_rad[1] * 1e3,
-      d.nonorthogonality_rad[2] * 1e3, d.mount_euler_xyz_rad[0] * kRadToDeg, d.mount_euler_xyz_rad[1] * kRadToDeg,
+      "  scale {:.6g} {:.6g} {:.6g} {}/count; non-orthogonality {:.4f} {:.4f} {:.4f}; "
+      "mounting (Euler xyz) {:.3f} {:.3f} {:.3f}\n",
+      d.scale[0], d.scale[1], d.scale[2], unit, d.nonorthogonality_rad[0] * kRadToDeg,
+      d.nonorthogonality_rad[1] * kRadToDeg, d.nonorthogonality_rad[2] * kRadToDeg, d.mount_euler_xyz_rad[0] * kRadToDeg, d.mount_euler_xyz_rad[1] * kRadToDeg,
       d.mount_euler_xyz_rad[2] * kRadToDeg);
   s += fmt::format("  field stddev ({:.2g}, {:.2g}, {:.2g}) {}; observability {:.3f}\n", field_base_stddev.x(),
                    field_base_stddev.y(), field_base_stddev.z(), unit, observability);
