@@ -12,7 +12,7 @@ check "synth writes a run" 0 $?
 
 "$bin/imucal-fit" "$tmp/run.csv" --gyro-gsens --size-effect -o "$tmp/cal.json" -q >"$tmp/out.txt"
 check "fit with the terms succeeds" 0 $?
-expect_text "g-sensitivity printed in deg/s/g" "$tmp/out.txt" "^gyr1 g-sensitivity G \[deg/s/g\]"
+expect_text "g-sensitivity printed in deg/s/g" "$tmp/out.txt" "^gyr1 g-sensitivity S \[deg/s/g\] .*datasheet sign"
 expect_text "size effect printed in mm" "$tmp/out.txt" "^acc2 size effect"
 grep -q '"g_sensitivity": ' "$tmp/cal.json" && grep -q '"size_effect_m": ' "$tmp/cal.json"
 check "JSON has g_sensitivity and size_effect_m" 0 $?

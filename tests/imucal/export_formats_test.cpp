@@ -5,10 +5,16 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
+#include <cmath>
+#include <cstdio>
 #include <random>
 #include <string>
 
+#include <imucal/fit.hpp>
+#include <imucal/kinematics.hpp>
 #include <imucal/rotation.hpp>
+#include <imucal/sensor_terms.hpp>
+#include <imucal/synthetic.hpp>
 
 namespace imucal {
 namespace {
@@ -282,6 +288,102 @@ TEST(ExportFormats, InputScaleOverridesTheDatasheet) {
   EXPECT_FALSE(mentions(*r, "scale errors"));
   o.input_scale["gyrX"] = -1;
   EXPECT_THROW((void)export_calibration(c, ExportTarget::px4, o), std::invalid_argument);
+}
+
+// The three rows of the YAML matrix `key` at or after `from` ("      - [a, b, c]").
+Eigen::Matrix3d yaml_rows(const std::string& text, const std::string& key, std::size_t from = 0) {
+  Eigen::Matrix3d m = Eigen::Matrix3d::Constant(std::nan(""));
+  std::size_t at = text.find(" " + key + ":\n", from);
+  if (at == std::string::npos) return m;
+  at = text.find('\n', at) + 1;
+  for (int r = 0; r < 3; ++r) {
+    const std::size_t end = text.find('\n', at);
+    const std::string line = text.substr(at, end - at);
+    if (std::sscanf(line.c_str(), " - [%lf, %lf, %lf]", &m(r, 0), &m(r, 1), &m(r, 2)) != 3) return m;
+    at = end + 1;
+  }
+  return m;
+}
+
+// The sign of the g-sensitivity, end to end. A gyro that reads +0.1 °/s too much per g
+// of specific force along its own axis has the correction G = −0.1 °/s/g (the JSON's
+// g_sensitivity), the table prints the datasheet's +0.1, and Kalibr's A (measured-side,
+// ω_m = M·C_gyro_i·ω_i + A·C_gyro_i·a_i + b) is +0.1 °/s/g in (rad/s)/(m/s²).
+TEST(ExportFormats, GSensitivitySignIsTheDatasheetsAndKalibrsA) {
+  const double k = 1e-6;  // rad/s per count: 0.1 °/s is 1745 counts, rounding is 3e-5 °/s
+  const double per_g = 0.1 * kDegToRad / kStandardGravity;  // 0.1 °/s/g in rad/s per m/s²
+  SensorTruth gyr;
+  gyr.kind = SensorKind::gyro;
+  gyr.map = {Eigen::Matrix3d::Identity() * k, Eigen::Vector3d::Zero()};
+  gyr.g_sensitivity = -per_g * Eigen::Matrix3d::Identity();
+  // At rest and level the specific force is +g along up (e_z of S): the gyro reads
+  // +0.1 °/s on z and nothing on x and y.
+  std::mt19937_64 rng(1);
+  const Eigen::Vector3d raw = simulate_raw(
+      gyr, sensed_value(gyr, GimbalState<double>{}, Eigen::Vector3d::UnitZ(), kStandardGravity, Eigen::Vector3d::Zero()),
+      rng);
+  EXPECT_NEAR(raw.z() * k * kRadToDeg, 0.1, 1e-4);
+  EXPECT_EQ(raw.x(), 0);
+  EXPECT_EQ(raw.y(), 0);
+
+  Calibration c;
+  c.sensors["gyr2"] = truth_calibration(gyr, "gyr2");
+  // The printed table: S = −G, +0.1 on the diagonal.
+  FitSummary sum;
+  sum.calibration = c;
+  SensorReport& r = sum.sensors["gyr2"];
+  r.terms.g_sensitivity = gyr.g_sensitivity;
+  r.terms_stddev.g_sensitivity = Eigen::Matrix3d::Constant(per_g / 100);
+  const std::string table = fit_table(sum);
+  EXPECT_THAT(table, HasSubstr("gyr2 g-sensitivity S [deg/s/g] +-1 sigma, datasheet sign: reading = true + S*f"));
+  EXPECT_THAT(table, HasSubstr("  z: +0.0000±0.0010  +0.0000±0.0010  +0.1000±0.0010\n"));
+
+  ExportOptions o;
+  o.input_scale["gyr2"] = k;
+  auto e = export_calibration(c, ExportTarget::kalibr, o);
+  ASSERT_TRUE(e) << e.error().what();
+  const Eigen::Matrix3d A = yaml_rows(e->text, "A", e->text.find("  gyroscopes:\n"));
+  EXPECT_LE((A - per_g * Eigen::Matrix3d::Identity()).norm(), 1e-12 * per_g) << e->text;
+  auto v = export_calibration(c, ExportTarget::openvins, o);
+  ASSERT_TRUE(v) << v.error().what();
+  EXPECT_LE((yaml_rows(v->text, "Tg") - per_g * Eigen::Matrix3d::Identity()).norm(), 1e-12 * per_g) << v->text;
+}
+
+// The general case: mounted, misaligned sensors and a full G. Kalibr's forward model
+// with the exported M, A and C_gyro_i reproduces the driver's reading k·y of our model
+// y = M⁻¹·(ω − b − G·f), for any ω and f, up to the offset (exported as a start value).
+TEST(ExportFormats, KalibrForwardModelWithAReproducesTheGyroReading) {
+  Calibration c = general_calibration(7);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  SensorTerms t;
+  t.g_sensitivity = Eigen::Matrix3d::NullaryExpr([&] { return 0.2 * kDegToRad / kStandardGravity * u(rng); });
+  t.g_sensitivity_position_m = *c.sensors.at("acc1").lever_arm_m;
+  SensorCalibration& g = c.sensors.at("gyr2");
+  set_sensor_terms(g, t);
+  auto e = export_calibration(c, ExportTarget::kalibr);
+  ASSERT_TRUE(e) << e.error().what();
+  EXPECT_FALSE(mentions(*e, "g-sensitivity"));
+  const std::size_t gyro = e->text.find("  gyroscopes:\n");
+  const Eigen::Matrix3d M = yaml_rows(e->text, "M", gyro), A = yaml_rows(e->text, "A", gyro),
+                        C_gi = yaml_rows(e->text, "C_gyro_i", gyro);
+  const Eigen::Matrix3d C = e->frame_rotation.at("gyr2");  // x_i = C·x_S
+  const double k = *datasheet_input_scale("gyr2");
+  for (int n = 0; n < 20; ++n) {
+    const Eigen::Vector3d w = Eigen::Vector3d::NullaryExpr([&] { return 3 * u(rng); });   // rad/s
+    const Eigen::Vector3d f = Eigen::Vector3d::NullaryExpr([&] { return 15 * u(rng); });  // m/s²
+    const Eigen::Vector3d y = g.map.M.inverse() * (w - g.map.b - *t.g_sensitivity * f);
+    const Eigen::Vector3d bias = -k * g.map.M.inverse() * g.map.b;
+    const Eigen::Vector3d kalibr = M * C_gi * (C * w) + A * C_gi * (C * f) + bias;
+    // The yaml holds 17 significant digits; the reading is a few rad/s.
+    EXPECT_LE((kalibr - k * y).norm(), 1e-12 * (k * y).norm() + 1e-14) << n;
+  }
+  // A G fitted on the specific force at another point is named.
+  t.g_sensitivity_position_m.setZero();
+  set_sensor_terms(g, t);
+  auto moved = export_calibration(c, ExportTarget::kalibr);
+  ASSERT_TRUE(moved);
+  EXPECT_TRUE(mentions(*moved, "gyr2: g-sensitivity was fitted on the specific force at [0.0, 0.0, 0.0] mm"));
 }
 
 TEST(ExportFormats, MirroredAxesAreRefusedForKalibr) {

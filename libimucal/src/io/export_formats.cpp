@@ -12,6 +12,7 @@
 #include <Eigen/SVD>
 #include <charconv>
 #include <cmath>
+#include <imucal/sensor_terms.hpp>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <stdexcept>
@@ -133,6 +134,8 @@ struct ImuIntrinsics {
   Eigen::Matrix3d C = Eigen::Matrix3d::Identity();  // x_I = C·x_S
   Eigen::Matrix3d T_a = Eigen::Matrix3d::Identity(), T_w = Eigen::Matrix3d::Identity();
   Eigen::Matrix3d R_IG = Eigen::Matrix3d::Identity();  // Kalibr C_gyro_i, OpenVINS R_IMUtoGYRO
+  // Kalibr's A (rad/s per m/s², measured-side: ω_m = … + A·C_gyro_i·a_i), from our G.
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
   std::optional<AxisNoise> noise_a, noise_g;
 };
 
@@ -183,6 +186,22 @@ Result<ImuIntrinsics> imu_intrinsics(const Calibration& c, const ExportOptions& 
         "{}: offset {} {} is not exported (Kalibr/OpenVINS estimate biases online); as a start value the "
         "measurement-side bias is {} {}",
         in.gyro, vec_text(s.map.b, 1, 5), s.unit, vec_text(-in.k_g * s.map.M.inverse() * s.map.b, 1, 5), s.unit));
+    // Our G is the correction (ω = M·y + b + G·f); Kalibr's A is the measured-side
+    // sensitivity: u = k·y = k·M⁻¹·(ω − b − G·f), so A·C_gyro_i = −k·M⁻¹·G·Cᵀ.
+    auto terms = sensor_terms(s, "sensors." + in.gyro);
+    if (!terms) return std::unexpected(terms.error());
+    if (terms->g_sensitivity) {
+      in.A = -in.k_g * s.map.M.inverse() * *terms->g_sensitivity * in.C.transpose() * in.R_IG.transpose();
+      const Eigen::Vector3d p = terms->g_sensitivity_position_m;
+      const Eigen::Vector3d imu = !in.accel.empty() && c.sensors.at(in.accel).lever_arm_m
+                                      ? *c.sensors.at(in.accel).lever_arm_m
+                                      : Eigen::Vector3d::Zero();
+      if ((p - imu).norm() > 1e-6)
+        out.not_representable.push_back(fmt::format(
+            "{}: g-sensitivity was fitted on the specific force at {} mm; Kalibr applies A to the specific force "
+            "at the IMU ({} mm)",
+            in.gyro, vec_text(p, 1e3, 1), vec_text(imu, 1e3, 1)));
+    }
   } else {
     out.not_representable.push_back("no gyroscope: Tw and R_IMUtoGYRO are the identity");
   }
@@ -262,7 +281,7 @@ Result<ExportResult> export_kalibr(const Calibration& c, const ExportOptions& o)
   s += noise_lines(*in, "  ");
   s += "  time_offset: 0.0\n  model: scale-misalignment\n";
   s += "  accelerometers:\n" + yaml_matrix("M", in->T_a, "    ");
-  s += "  gyroscopes:\n" + yaml_matrix("M", in->T_w, "    ") + yaml_matrix("A", Eigen::Matrix3d::Zero(), "    ") +
+  s += "  gyroscopes:\n" + yaml_matrix("M", in->T_w, "    ") + yaml_matrix("A", in->A, "    ") +
        yaml_matrix("C_gyro_i", in->R_IG, "    ");
   s += "  T_i_b:\n";
   for (int r = 0; r < 4; ++r)
@@ -287,7 +306,7 @@ Result<ExportResult> export_openvins(const Calibration& c, const ExportOptions& 
   s += fmt::format("  rostopic: {}\n  time_offset: 0.0\n  update_rate: {}\n  model: \"kalibr\"\n", o.rostopic,
                    real(update_rate(*in, o)));
   s += yaml_matrix("Tw", in->T_w, "  ") + yaml_matrix("R_IMUtoGYRO", in->R_IG, "  ") + yaml_matrix("Ta", in->T_a, "  ") +
-       yaml_matrix("R_IMUtoACC", Eigen::Matrix3d::Identity(), "  ") + yaml_matrix("Tg", Eigen::Matrix3d::Zero(), "  ");
+       yaml_matrix("R_IMUtoACC", Eigen::Matrix3d::Identity(), "  ") + yaml_matrix("Tg", in->A * in->R_IG, "  ");
   out.text = std::move(s);
   out.represented.gravity_m_s2 = c.gravity_m_s2;
   return out;
