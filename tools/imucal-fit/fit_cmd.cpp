@@ -5,6 +5,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <imucal/calibration.hpp>
 #include <imucal/encoder_lut.hpp>
 #include <imucal/fit.hpp>
@@ -178,20 +179,26 @@ int run_fit(const Args& a) {
     std::fputs(imucal::fit_table(summary).c_str(), stdout);
     if (summary.magnetometer) std::fputs(("\n" + summary.magnetometer->full()).c_str(), stdout);
   }
+  std::optional<imucal::Calibration> truth;
+  if (!a.truth.empty()) {
+    auto t = read_calibration_file(a.truth, "imucal-fit");
+    if (!t) {
+      fmt::print(stderr, "imucal-fit: {}\n", t.error().what());
+      return cli::kRuntimeFailure;
+    }
+    truth = std::move(*t);
+  }
   if (!a.report.empty()) {
     std::vector<std::string> others;
     for (const auto* p : {&a.encoder_lut_x, &a.encoder_lut_y})
       if (!p->empty()) others.push_back(*p);
-    if (const int rc = report_for_fit(a.report, a.logs, logs, *result, o, others, a.quiet); rc != cli::kOk) return rc;
+    if (truth) others.push_back(a.truth);
+    if (const int rc = report_for_fit(a.report, a.logs, logs, *result, o, others, a.quiet, truth ? &*truth : nullptr,
+                                      a.truth);
+        rc != cli::kOk)
+      return rc;
   }
-  if (!a.truth.empty()) {
-    auto truth = read_calibration_file(a.truth, "imucal-fit");
-    if (!truth) {
-      fmt::print(stderr, "imucal-fit: {}\n", truth.error().what());
-      return cli::kRuntimeFailure;
-    }
-    std::fputs(("\n" + imucal::truth_comparison_table(result->calibration, *truth)).c_str(), stdout);
-  }
+  if (truth) std::fputs(("\n" + imucal::truth_comparison_table(result->calibration, *truth)).c_str(), stdout);
   return cli::kOk;
 }
 

@@ -19,6 +19,8 @@
 #include <limits>
 #include <sstream>
 
+#include <imucal/kinematics.hpp>
+
 namespace imucal_fit {
 
 namespace {
@@ -31,6 +33,7 @@ constexpr std::size_t kEnvelopeBuckets = 600;  // time series: min and max per b
 constexpr std::size_t kScatterPoints = 1200;
 constexpr double kZoomWindowS = 3.0;
 constexpr int kRateBins = 24;
+constexpr double kSparseBinShare = 0.02;
 
 std::string& command_line_storage() {
   static std::string s;
@@ -150,6 +153,17 @@ std::string multiplot(std::string_view layout, const std::string& title, const s
 // Per-axis panels stacked x, y, z: only the bottom one labels the time axis.
 std::string time_xlabel(int axis) { return axis == 2 ? "set xlabel \"t [s]\"\n" : "unset xlabel\n"; }
 
+// The time axis from the run's first to its last sample (gnuplot would round it out to a tic).
+std::string time_range(const std::vector<double>& t) {
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (double v : t)
+    if (finite(v)) {
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
+    }
+  return hi > lo ? fmt::format("set xrange [{:.6g}:{:.6g}]\n", lo, hi) : std::string("set autoscale x\n");
+}
+
 // A figure's gnuplot script: the common head, then the figure's own commands.
 struct Script {
   std::string heading;  // the head's first comment line
@@ -254,38 +268,51 @@ imucal::Result<void> sensor_figures(Builder& b, const ReportInput& in, const std
     zoom += '\n';
   }
   if (auto w = write_text(b.dir / (s + "_zoom.dat"), zoom); !w) return w;
-  // Residual against the rate: a scatter (every k-th sample) and the mean |e| per rate bin.
+  // Residual against the rate: a scatter (every k-th sample) and the mean |e| per rate bin
+  // with its sample count. One unit per figure: a gyro's residual in °/s like the rate.
+  const bool gyro = cal.kind == imucal::SensorKind::gyro;
+  const double rk = gyro ? imucal::kRadToDeg : 1.0;
+  const std::string rate_unit = gyro ? "°/s" : unit;
   const auto rate = rate_norm_deg_s(applied);
   double rmax = 0;
   for (double r : rate)
     if (finite(r)) rmax = std::max(rmax, r);
   const std::size_t stride = std::max<std::size_t>(1, t.size() / kScatterPoints);
-  std::string scatter = "# rate_deg_s res_x res_y res_z\n";
+  std::string scatter = fmt::format("# rate_deg_s res_x res_y res_z ({})\n", gyro ? "deg/s" : cal.unit);
   std::vector<Eigen::Vector3d> sum(kRateBins, Eigen::Vector3d::Zero());
   std::vector<int> count(kRateBins, 0);
+  int total = 0;
   for (std::size_t i = 0; i < t.size(); ++i) {
     if (!finite(rate[i]) || !finite(res[0][i]) || !finite(res[1][i]) || !finite(res[2][i])) continue;
-    if (i % stride == 0) scatter += fmt::format("{:.5g} {:.5g} {:.5g} {:.5g}\n", rate[i], res[0][i], res[1][i], res[2][i]);
+    if (i % stride == 0)
+      scatter += fmt::format("{:.5g} {:.5g} {:.5g} {:.5g}\n", rate[i], res[0][i] * rk, res[1][i] * rk, res[2][i] * rk);
     const int bin = rmax > 0 ? std::min(kRateBins - 1, static_cast<int>(rate[i] / rmax * kRateBins)) : 0;
-    sum[bin] += Eigen::Vector3d(std::abs(res[0][i]), std::abs(res[1][i]), std::abs(res[2][i]));
+    sum[bin] += Eigen::Vector3d(std::abs(res[0][i]), std::abs(res[1][i]), std::abs(res[2][i])) * rk;
     ++count[bin];
+    ++total;
   }
-  std::string bins = "# rate_deg_s mean_abs_x mean_abs_y mean_abs_z samples\n";
+  // A bin with under kSparseBinShare of the samples holds only the passes through that
+  // rate (the ramps between plateaus): drawn open, apart from the well-filled bins.
+  std::string bins = fmt::format("# rate_deg_s mean_abs_x mean_abs_y mean_abs_z ({}) samples share_of_samples\n",
+                                 gyro ? "deg/s" : cal.unit);
   for (int k = 0; k < kRateBins; ++k)
     if (count[k] >= 10) {
       const Eigen::Vector3d m = sum[k] / count[k];
-      bins += fmt::format("{:.5g} {:.5g} {:.5g} {:.5g} {}\n", (k + 0.5) * rmax / kRateBins, m.x(), m.y(), m.z(), count[k]);
+      bins += fmt::format("{:.5g} {:.5g} {:.5g} {:.5g} {} {:.5g}\n", (k + 0.5) * rmax / kRateBins, m.x(), m.y(), m.z(),
+                          count[k], static_cast<double>(count[k]) / std::max(total, 1));
     }
   if (auto w = write_text(b.dir / (s + "_rate.dat"), scatter); !w) return w;
   if (auto w = write_text(b.dir / (s + "_rate_bins.dat"), bins); !w) return w;
+  const std::string trange = time_range(t);
 
   std::vector<std::pair<Figure, Script>> figures;
   // Figure 1 (seed 4.2/4.4): reference (left) and raw counts (right).
-  std::string panels = fmt::format("set xlabel \"t [s]\"\nset ylabel {}\nplot ", gp_quote("reference [" + unit + "]"));
+  std::string panels =
+      trange + fmt::format("set xlabel \"t [s]\"\nset ylabel {}\nplot ", gp_quote("reference [" + unit + "]"));
   for (int a = 0; a < 3; ++a)
     panels += fmt::format("{}\"{}_signals.dat\" using 1:{} with lines lw 1 lc rgb \"{}\" title \"{}\"", a ? ", " : "",
                           s, 2 + a, kAxisColour[a], kAxisName[a]);
-  panels += "\nset ylabel \"raw [counts]\"\nplot ";
+  panels += "\n" + time_range(log.at("t")) + "set ylabel \"raw [counts]\"\nplot ";
   for (int a = 0; a < 3; ++a)
     panels += fmt::format("{}\"{}_raw.dat\" using 1:{} with lines lw 1 lc rgb \"{}\" title \"{}\"", a ? ", " : "", s,
                           2 + a, kAxisColour[a], kAxisName[a]);
@@ -300,11 +327,11 @@ imucal::Result<void> sensor_figures(Builder& b, const ReportInput& in, const std
   panels.clear();
   for (int a = 0; a < 3; ++a) {
     panels += fmt::format("set ylabel {}\n", gp_quote(std::string(kAxisName[a]) + " [" + unit + "]")) + time_xlabel(a);
-    panels += fmt::format(
+    panels += trange + fmt::format(
         "plot \"{0}_signals.dat\" using 1:{1} with lines lw 1.2 lc rgb \"#1f4fbf\" title \"reference\", "
         "\"\" using 1:{2} with lines lw 0.8 lc rgb \"#d62728\" title \"calibrated\"\n",
         s, 2 + a, 5 + a);
-    panels += fmt::format(
+    panels += fmt::format("set xrange [{:.6g}:{:.6g}]\n", zoom_from, zoom_to) + fmt::format(
         "plot \"{0}_zoom.dat\" using 1:{1} with lines lw 1.5 lc rgb \"#1f4fbf\" title \"reference\", "
         "\"\" using 1:{2} with lines lw 1 lc rgb \"#d62728\" title \"calibrated\"\n",
         s, 2 + a, 5 + a);
@@ -321,7 +348,7 @@ imucal::Result<void> sensor_figures(Builder& b, const ReportInput& in, const std
   // Figure 3: residual against time.
   panels.clear();
   for (int a = 0; a < 3; ++a)
-    panels += time_xlabel(a) + fmt::format("set ylabel {}\n", gp_quote(std::string("e_") + kAxisName[a])) +
+    panels += time_xlabel(a) + trange + fmt::format("set ylabel {}\n", gp_quote(std::string("e_") + kAxisName[a])) +
               fmt::format("plot \"{}_signals.dat\" using 1:{} with lines lw 1 lc rgb \"{}\" title \"{}\"\n", s, 8 + a,
                           kAxisColour[a], kAxisName[a]);
   figures.push_back({{s + "_residual_time", s + ": residual against time",
@@ -329,19 +356,29 @@ imucal::Result<void> sensor_figures(Builder& b, const ReportInput& in, const std
                       "or the servo control."},
                      {s + ": residual against time", 1100, 620,
                       multiplot("3,1", s + ": calibrated minus reference [" + unit + "], min/max envelope", panels)}});
-  // Figure 4: residual against rate.
-  std::string plot = fmt::format("set title {}\nset xlabel \"|ω| [°/s]\"\nset ylabel {}\nplot ",
-                                 gp_quote(s + ": residual against the gimbal's angular rate"),
-                                 gp_quote("calibrated − reference [" + unit + "]"));
+  // Figure 4: residual against rate; the grey bars (right axis) count the samples per bin.
+  std::string plot = fmt::format(
+      "set title {}\nset xlabel \"|ω| [°/s]\"\nset ylabel {}\nset y2label \"samples per bin\"\n"
+      "set y2tics\nset ytics nomirror\nset y2range [0:*]\nset style fill solid 0.25 noborder\nplot "
+      "\"{}_rate_bins.dat\" using 1:5:({:.6g}) axes x1y2 with boxes lc rgb \"#999999\" title \"samples per bin\", ",
+      gp_quote(s + ": residual against the gimbal's angular rate"),
+      gp_quote("calibrated − reference [" + rate_unit + "]"), s, rmax > 0 ? 0.9 * rmax / kRateBins : 1.0);
   for (int a = 0; a < 3; ++a)
     plot += fmt::format(
         "\"{0}_rate.dat\" using 1:{1} with points pt 7 ps 0.2 lc rgb \"{2}\" notitle, "
-        "\"{0}_rate_bins.dat\" using 1:{1} with linespoints lw 2 pt 5 ps 0.6 lc rgb \"{2}\" title \"mean |e_{3}|\"{4}",
-        s, 2 + a, kAxisColour[a], kAxisName[a], a < 2 ? ", " : "\n");
-  figures.push_back({{s + "_residual_rate", s + ": residual against rate",
-                      "Residual samples (dots) and their mean absolute value per rate bin (lines): errors "
-                      "growing with speed, as the seed found, show here."},
-                     {s + ": residual against rate", 1100, 460, plot}});
+        "\"{0}_rate_bins.dat\" using 1:($6 >= {5} ? ${1} : NaN) with linespoints lw 2 pt 5 ps 0.7 lc rgb \"{2}\" "
+        "title \"mean |e_{3}|\", "
+        "\"\" using 1:($6 < {5} ? ${1} : NaN) with points pt 6 ps 1.2 lw 1.5 lc rgb \"{2}\" notitle{4}",
+        s, 2 + a, kAxisColour[a], kAxisName[a], a < 2 ? ", " : "\n", kSparseBinShare);
+  figures.push_back(
+      {{s + "_residual_rate", s + ": residual against rate",
+        fmt::format("Residual samples (dots) and their mean absolute value per rate bin (lines, in {}), with the "
+                    "number of samples in each bin (grey bars, right axis). Open circles are bins with under {:.0f} % "
+                    "of the samples: rates passed through on the ramps between plateaus, where the reference is "
+                    "least certain, not rate-dependent error. Errors growing with speed across the filled bins "
+                    "are what matters.",
+                    rate_unit, kSparseBinShare * 100)},
+       {s + ": residual against rate", 1100, 460, plot}});
 
   for (const auto& [figure, script] : figures)
     if (auto r = b.add(figure, script); !r) return r;
@@ -413,6 +450,107 @@ imucal::Result<void> encoder_figures(Builder& b, const ReportInput& in) {
   return {};
 }
 
+// Encoder self-calibration: the fitted error e(φ) of each axis with its ±1σ band. The
+// band is √Σ_k (σ_ck cos kφ)² + (σ_sk sin kφ)²: the coefficients' own σ, their
+// correlations left out (the fit reports the marginal σ only).
+imucal::Result<void> encoder_curve_figures(Builder& b, const ReportInput& in) {
+  for (const auto& c : in.encoder_curves) {
+    const std::string axis(1, c.axis);
+    const std::string name = "encoder_selfcal_" + axis;
+    std::string dat = "# reading_deg e_deg sigma_deg e_minus_sigma_deg e_plus_sigma_deg (e = reading - true)\n";
+    double peak = 0;
+    for (int d = 0; d <= 360; ++d) {
+      const double phi = d * imucal::kDegToRad;
+      double e = 0, var = 0;
+      for (std::size_t k = 0; k < c.order.size(); ++k) {
+        const double co = std::cos(c.order[k] * phi), si = std::sin(c.order[k] * phi);
+        e += c.cos_deg[k] * co + c.sin_deg[k] * si;
+        var += std::pow(c.cos_sd_deg[k] * co, 2) + std::pow(c.sin_sd_deg[k] * si, 2);
+      }
+      const double sd = std::sqrt(var);
+      peak = std::max(peak, std::abs(e));
+      dat += fmt::format("{} {:.6g} {:.6g} {:.6g} {:.6g}\n", d, e, sd, e - sd, e + sd);
+    }
+    std::string orders;
+    for (int k : c.order) orders += (orders.empty() ? "" : ", ") + std::to_string(k);
+    const std::string body = fmt::format(
+        "set title {}\nset xlabel \"encoder reading φ [°]\"\nset ylabel \"e(φ) [°]\"\nset xrange [0:360]\n"
+        "set xtics 45\nset style fill transparent solid 0.3 noborder\n"
+        "plot \"{}.dat\" using 1:4:5 with filledcurves lc rgb \"#d62728\" title \"±1σ\", "
+        "\"\" using 1:2 with lines lw 2 lc rgb \"#d62728\" title \"fitted e(φ) = reading − true\"\n",
+        gp_quote(fmt::format("servo {}: encoder error fitted by self-calibration (orders {}), peak {:.4f}°", axis,
+                             orders, peak)),
+        name);
+    if (auto r = b.add({name, "servo " + axis + ": fitted encoder error e(φ)",
+                        "The encoder's periodic error as the fit estimated it (encoder self-calibration; the harmonics "
+                        "table in the parameters), reading − true, with its ±1σ band from the coefficients' own σ "
+                        "(their correlations left out). The correction applied is reading − e(φ)."},
+                       dat, {"servo " + axis + ": fitted encoder error with ±1 sigma", 1000, 420, body});
+        !r)
+      return r;
+  }
+  return {};
+}
+
+// The magnetometer: its calibrated field (M·raw + b) against the field the fit found,
+// C_SW(θ)·m_W, over the run, and their difference. The angles are the encoder readings as
+// logged (no encoder table, no τ), so the residual is a little above the fit's own.
+imucal::Result<void> mag_figures(Builder& b, const ReportInput& in) {
+  if (!in.magnetometer || !in.calibration || !in.log) return {};
+  const auto& m = *in.magnetometer;
+  const auto it = in.calibration->sensors.find(m.sensor);
+  if (it == in.calibration->sensors.end() || !in.log->has_sensor(m.sensor)) return {};
+  const auto& cal = it->second;
+  const auto& log = *in.log;
+  const auto& t = log.at("t");
+  const auto& ax = log.at("x_angle_meas");
+  const auto& ay = log.at("y_angle_meas");
+  std::vector<const std::vector<double>*> raw;
+  for (const char* a : kAxisName) raw.push_back(&log.at(fmt::format("{}_{}", m.sensor, a)));
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::vector<double>> cols(9, std::vector<double>(t.size(), nan));
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    const Eigen::Vector3d y((*raw[0])[i], (*raw[1])[i], (*raw[2])[i]);
+    if (!y.allFinite() || !finite(ax[i]) || !finite(ay[i])) continue;
+    const Eigen::Vector3d c = cal.map.M * y + cal.map.b;
+    const Eigen::Vector3d p =
+        imucal::C_inner_base(ax[i] * imucal::kDegToRad, ay[i] * imucal::kDegToRad) * m.field_base;
+    for (int a = 0; a < 3; ++a) {
+      cols[a][i] = p[a];
+      cols[3 + a][i] = c[a];
+      cols[6 + a][i] = c[a] - p[a];
+    }
+  }
+  std::vector<const std::vector<double>*> ptrs;
+  for (const auto& c : cols) ptrs.push_back(&c);
+  const std::string name = m.sensor + "_field";
+  const std::string unit = unit_label(cal.unit);
+  const std::string dat = "# t_s model_x model_y model_z cal_x cal_y cal_z res_x res_y res_z (" + cal.unit +
+                          "); min/max per time bucket\n" + envelope_table(t, ptrs, kEnvelopeBuckets);
+  const std::string trange = time_range(t);
+  std::string panels;
+  for (int a = 0; a < 3; ++a) {
+    panels += time_xlabel(a) + trange + fmt::format("set ylabel {}\n", gp_quote(std::string(kAxisName[a]) + " [" + unit + "]"));
+    panels += fmt::format(
+        "plot \"{0}.dat\" using 1:{1} with lines lw 1.2 lc rgb \"#1f4fbf\" title \"C_SW·m_W\", "
+        "\"\" using 1:{2} with lines lw 0.8 lc rgb \"#d62728\" title \"calibrated\"\n",
+        name, 2 + a, 5 + a);
+    panels += fmt::format("set ylabel {}\n", gp_quote(std::string("e_") + kAxisName[a] + " [" + unit + "]"));
+    panels += fmt::format("plot \"{0}.dat\" using 1:{1} with lines lw 1 lc rgb \"{2}\" title \"calibrated − model\"\n",
+                          name, 8 + a, kAxisColour[a]);
+  }
+  return b.add({name, m.sensor + ": calibrated field against the fitted field",
+                "The magnetometer's calibrated field (red) on the field the fit found, m_W turned into S by the "
+                "gimbal's angles (blue), per axis, and their difference (right). The angles are the encoder "
+                "readings as logged (no encoder table, no time offset), so the difference is a little larger than "
+                "the fit's own residual."},
+               dat,
+               {m.sensor + ": calibrated field and model", 1100, 760,
+                multiplot("3,2", fmt::format("{}: calibrated field (red) and the fitted field turned into S (blue) [{}]; right: difference",
+                                             m.sensor, unit),
+                          panels)});
+}
+
 // The gnuplot executable on PATH, or empty.
 std::string find_gnuplot() {
   const char* path = std::getenv("PATH");
@@ -479,9 +617,57 @@ std::string calibration_html(const imucal::Calibration& c) {
                       : "—",
         s.time_offset_s * 1e3, s.residual.mean_abs.x(), s.residual.mean_abs.y(), s.residual.mean_abs.z());
   }
-  h += fmt::format("</table>\n<p>Gravity {} m/s², base tilt [{:.4f}, {:.4f}] mrad.</p>\n", c.gravity_m_s2,
-                   c.base_tilt_rad.x() * 1e3, c.base_tilt_rad.y() * 1e3);
+  h += fmt::format("</table>\n<p>Gravity {} m/s², base tilt [{:.4f}, {:.4f}]°.</p>\n", c.gravity_m_s2,
+                   c.base_tilt_rad.x() * imucal::kRadToDeg, c.base_tilt_rad.y() * imucal::kRadToDeg);
   return h;
+}
+
+// "1.23e-04" or "—" for a value not known.
+std::string num_or_dash(double v, std::string_view spec) {
+  return std::isfinite(v) ? fmt::format(fmt::runtime(spec), v) : std::string("—");
+}
+
+// The verdict panel: per sensor, the residual RMS against the sensor's noise figure, the
+// largest 1σ of each parameter group, and the warnings. Each row carries its numbers as
+// data-* attributes (what tests/cli/report.sh reads back).
+std::string verdict_html(const ReportInput& in) {
+  if (in.verdicts.empty() && in.general_warnings.empty()) return {};
+  std::string h = "<section id=\"verdict\"><h2>Verdict</h2>\n";
+  h += fmt::format(
+      "<p>Per sensor: the {} per axis against the sensor's white noise per sample (σ). A ratio near 1 means the "
+      "calibrated signal is as good as the sensor; above it, the rest is the reference's own noise (the "
+      "differentiated encoder angles) or error the model lacks — the residual figures below tell which. "
+      "The largest 1σ of each parameter group says how well the run determined the parameters.</p>\n",
+      html_escape(in.verdict_basis));
+  h += "<table class=\"num\"><tr><th>sensor</th><th>RMS x, y, z</th><th>noise σ</th><th>RMS / σ (worst axis)</th>"
+       "<th>worst 1σ: scale [ppm]</th><th>angle [°]</th><th>offset</th><th>lever arm [mm]</th><th>warnings</th></tr>\n";
+  for (const auto& v : in.verdicts) {
+    const double worst = v.rms.maxCoeff();
+    const double ratio = v.noise_sigma > 0 ? worst / v.noise_sigma : std::numeric_limits<double>::quiet_NaN();
+    const std::string u = html_escape(unit_label(v.unit));
+    std::string warn;
+    for (const auto& w : v.warnings) warn += (warn.empty() ? "" : "<br>") + html_escape(w);
+    h += fmt::format(
+        "<tr class=\"verdict\" data-sensor=\"{0}\" data-rms-max=\"{1:.6g}\" data-noise=\"{2:.6g}\" data-ratio=\"{3}\" "
+        "data-scale-ppm=\"{4}\" data-angle-deg=\"{5}\" data-offset=\"{6}\" data-lever-mm=\"{7}\" data-warnings=\"{8}\">"
+        "<td>{0}</td><td class=\"mono\">{9:.4g}, {10:.4g}, {11:.4g} {12}</td><td class=\"mono\">{13}<br><small>{14}</small></td>"
+        "<td class=\"mono\"><b>{15}</b></td><td class=\"mono\">{16}</td><td class=\"mono\">{17}</td>"
+        "<td class=\"mono\">{18}</td><td class=\"mono\">{19}</td><td class=\"{20}\">{21}</td></tr>\n",
+        html_escape(v.sensor), worst, v.noise_sigma, num_or_dash(ratio, "{:.6g}"), num_or_dash(v.scale_ppm, "{:.4g}"),
+        num_or_dash(v.angle_deg, "{:.4g}"), num_or_dash(v.offset, "{:.4g}"), num_or_dash(v.lever_mm, "{:.4g}"),
+        v.warnings.size(), v.rms.x(), v.rms.y(), v.rms.z(), u,
+        v.noise_sigma > 0 ? fmt::format("{:.4g} {}", v.noise_sigma, u) : std::string("—"), html_escape(v.noise_source),
+        std::isfinite(ratio) ? fmt::format("{:.2f}", ratio) : std::string("—"), num_or_dash(v.scale_ppm, "{:.0f}"),
+        num_or_dash(v.angle_deg, "{:.4f}"), std::isfinite(v.offset) ? fmt::format("{:.2g} {}", v.offset, u) : "—",
+        num_or_dash(v.lever_mm, "{:.2f}"), v.warnings.empty() ? "" : "warn", v.warnings.empty() ? "none" : warn);
+  }
+  h += "</table>\n";
+  if (!in.general_warnings.empty()) {
+    h += "<ul class=\"warn\">\n";
+    for (const auto& w : in.general_warnings) h += "<li>warning: " + html_escape(w) + "</li>\n";
+    h += "</ul>\n";
+  }
+  return h + "</section>\n";
 }
 
 }  // namespace
@@ -554,8 +740,10 @@ imucal::Result<ReportSummary> write_report(const std::filesystem::path& dir, con
     for (const auto& [name, s] : in.calibration->sensors)
       if (in.log->has_sensor(name))
         if (auto r = sensor_figures(b, in, name, s); !r) return std::unexpected(r.error());
-  if (auto r = error_figures(b, in); !r) return std::unexpected(r.error());
+  if (auto r = mag_figures(b, in); !r) return std::unexpected(r.error());
+  if (auto r = encoder_curve_figures(b, in); !r) return std::unexpected(r.error());
   if (auto r = encoder_figures(b, in); !r) return std::unexpected(r.error());
+  if (auto r = error_figures(b, in); !r) return std::unexpected(r.error());
 
   std::string render = "# Renders every figure of this report as PNG and SVG: gnuplot render.gp\n";
   for (const auto& f : b.figures)
@@ -580,9 +768,22 @@ imucal::Result<ReportSummary> write_report(const std::filesystem::path& dir, con
       "table{{border-collapse:collapse;margin:.5em 0}}td,th{{border:1px solid #ccc;padding:3px 6px;text-align:left;"
       "vertical-align:top}}\n.mono,pre,code{{font-family:monospace;font-size:12px}}pre{{background:#f6f6f6;padding:.6em;"
       "overflow-x:auto}}\nfigure{{margin:1.2em 0}}figure img{{width:100%;height:auto;border:1px solid #ddd}}\n"
-      "figcaption{{font-size:13px;color:#444}}.warn{{color:#a40}}\n</style></head><body>\n<h1>{0}</h1>\n",
+      "figcaption{{font-size:13px;color:#444}}.warn{{color:#a40}}\n"
+      "nav ol.figs{{columns:2;font-size:14px}}#verdict small{{color:#666}}\n</style></head><body>\n<h1>{0}</h1>\n",
       html_escape(in.title));
-  h += "<h2>Provenance</h2>\n<table>\n";
+  h += verdict_html(in);
+  h += "<nav id=\"figure-index\"><h2>Contents</h2>\n<ol>\n";
+  if (!in.truth_text.empty()) h += "<li><a href=\"#truth\">Comparison with the truth</a></li>\n";
+  h += "<li><a href=\"#provenance\">Provenance</a></li>\n<li><a href=\"#parameters\">Parameters</a></li>\n"
+       "<li>Figures<ol class=\"figs\">\n";
+  for (const auto& f : b.figures)
+    h += fmt::format("<li><a class=\"fig\" href=\"#{}\">{}</a></li>\n", f.name, html_escape(f.title));
+  h += "</ol></li>\n</ol></nav>\n";
+  if (!in.truth_text.empty())
+    h += fmt::format("<section id=\"truth\"><h2>Comparison with the truth</h2>\n<p>Against <code>{}</code>.</p>\n"
+                     "<pre>{}</pre></section>\n",
+                     html_escape(in.truth_label), html_escape(in.truth_text));
+  h += "<h2 id=\"provenance\">Provenance</h2>\n<table>\n";
   h += fmt::format("<tr><th>software</th><td>gimbal-imucal {} (imucal-fit)</td></tr>\n", GIMBALCAL_VERSION);
   h += fmt::format("<tr><th>written</th><td>{}</td></tr>\n", now_utc());
   h += fmt::format("<tr><th>command line</th><td><code>{}</code></td></tr>\n</table>\n", html_escape(command_line()));
@@ -592,7 +793,7 @@ imucal::Result<ReportSummary> write_report(const std::filesystem::path& dir, con
     h += fmt::format("<tr><td>{}</td><td>{}</td><td class=\"mono\">{}</td></tr>\n", html_escape(f),
                      ec ? std::string("?") : std::to_string(size), sha256_hex_of_file(f));
   }
-  h += "</table>\n<h2>Parameters</h2>\n";
+  h += "</table>\n<h2 id=\"parameters\">Parameters</h2>\n";
   if (in.calibration) h += calibration_html(*in.calibration);
   if (!in.parameter_text.empty()) h += "<pre>" + html_escape(in.parameter_text) + "</pre>\n";
   if (!in.warnings.empty()) {
