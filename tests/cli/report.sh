@@ -147,8 +147,31 @@ PY
   [[ -s "$tmp/fit/gyr1_calibrated.svg" ]]
   check "the SVG is back" 0 $?
 
-  "$bin/imucal-fit" validate "$tmp/cal.json" "$tmp/b.csv" --fit-run "$tmp/a.csv" --report "$tmp/val" -q >/dev/null
+  "$bin/imucal-fit" validate "$tmp/cal.json" "$tmp/b.csv" --fit-run "$tmp/a.csv" --report "$tmp/val" -q >"$tmp/val.txt"
   check "validate --report" 0 $?
+  # Its verdict: the error RMS of the validation run (the printed table's) and the fit's
+  # sigmas as the calibration file stores them (the fit report's).
+  python3 - "$tmp/val/index.html" "$tmp/fit/index.html" "$tmp/val.txt" <<'PY'
+import re, sys
+def verdicts(path):
+    page = open(path, encoding="utf-8").read()
+    return {m.group(1): dict(re.findall(r'data-([a-z-]+)="([^"]*)"', m.group(0)))
+            for m in re.finditer(r'<tr class="verdict" data-sensor="([^"]+)"[^>]*>', page)}
+val, fit = verdicts(sys.argv[1]), verdicts(sys.argv[2])
+rms, cur = {}, None
+for line in open(sys.argv[3]):
+    if re.match(r"validation run .*b\.csv: ", line): cur = "run"
+    elif not line.strip() or line.startswith("validation run") or line.startswith("fit run"): cur = None
+    elif cur and not line.startswith("sensor"):
+        f = line.split()
+        if len(f) == 6: cur = f[0]; f = f[1:]
+        rms[cur] = max(rms.get(cur, 0), float(f[2]))
+bad = [s for s in val if abs(float(val[s]["rms-max"]) - rms[s]) > 1e-5 * rms[s]]
+bad += [f"{s} {k}" for s in val for k in ("scale-ppm", "angle-deg", "offset", "lever-mm", "noise") if val[s][k] != fit[s][k]]
+print("validation verdict RMS/sigma:", ", ".join(f"{s} {float(r['ratio']):.2f}" for s, r in sorted(val.items())), bad or "")
+sys.exit(0 if sorted(val) == sorted(rms) == ["acc1", "acc2", "gyr1", "gyr2"] and not bad else 1)
+PY
+  check "validation verdict: the run's error RMS, the fit's stored sigmas" 0 $?
   for s in acc1 acc2 gyr1 gyr2; do
     [[ -s "$tmp/val/errors_$s.png" && -s "$tmp/val/errors_$s.svg" ]] || { echo "FAIL no errors_$s figure"; fails=$((fails + 1)); }
   done

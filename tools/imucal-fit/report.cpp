@@ -637,7 +637,8 @@ std::string verdict_html(const ReportInput& in) {
       "<p>Per sensor: the {} per axis against the sensor's white noise per sample (σ). A ratio near 1 means the "
       "calibrated signal is as good as the sensor; above it, the rest is the reference's own noise (the "
       "differentiated encoder angles) or error the model lacks — the residual figures below tell which. "
-      "The largest 1σ of each parameter group says how well the run determined the parameters.</p>\n",
+      "The largest 1σ of each parameter group (of the fit, as the calibration file stores it) says how well the "
+      "fit's run determined the parameters.</p>\n",
       html_escape(in.verdict_basis));
   h += "<table class=\"num\"><tr><th>sensor</th><th>RMS x, y, z</th><th>noise σ</th><th>RMS / σ (worst axis)</th>"
        "<th>worst 1σ: scale [ppm]</th><th>angle [°]</th><th>offset</th><th>lever arm [mm]</th><th>warnings</th></tr>\n";

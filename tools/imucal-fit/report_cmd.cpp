@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <imucal/fit.hpp>
 #include <imucal/kinematics.hpp>
 #include <imucal/mag_fit.hpp>
@@ -101,6 +102,47 @@ void fit_verdicts(const imucal::FitResult& result, ReportInput& in) {
   }
   for (std::size_t i = 0; i < sum.warnings.size(); ++i)
     if (!used[i]) in.general_warnings.push_back(sum.warnings[i]);
+}
+
+// Verdicts of a validation: the 1σ, unidentified parameters and warnings the fit stored in
+// the calibration file ("stddev", "unidentified", "warnings"), when it has them.
+void stored_fit_quality(const imucal::SensorCalibration& s, SensorVerdict& v) {
+  const auto json = [&](const char* key) -> nlohmann::json {
+    const auto it = s.extra.find(key);
+    if (it == s.extra.end()) return nullptr;
+    return nlohmann::json::parse(it->second, nullptr, false);
+  };
+  const auto max_of = [](const nlohmann::json& a, double k) {
+    double m = std::numeric_limits<double>::quiet_NaN();
+    if (a.is_array())
+      for (const auto& x : a)
+        if (x.is_number()) m = std::isnan(m) ? x.get<double>() * k : std::max(m, x.get<double>() * k);
+    return m;
+  };
+  const auto sd = json("stddev");
+  const auto scale = json("scale");
+  if (sd.is_object()) {
+    if (sd.contains("scale") && scale.is_array() && scale.size() == 3 && sd["scale"].is_array() && sd["scale"].size() == 3) {
+      v.scale_ppm = 0;
+      for (int i = 0; i < 3; ++i)
+        if (scale[i].is_number() && sd["scale"][i].is_number() && scale[i].get<double>() != 0)
+          v.scale_ppm = std::max(v.scale_ppm, sd["scale"][i].get<double>() / scale[i].get<double>() * 1e6);
+    }
+    const double a = std::max(max_of(sd.value("nonorthogonality_rad", nlohmann::json()), imucal::kRadToDeg),
+                              max_of(sd.value("orientation_euler_rad", nlohmann::json()), imucal::kRadToDeg));
+    if (!std::isnan(a)) v.angle_deg = a;
+    v.offset = max_of(sd.value("offset", nlohmann::json()), 1.0);
+    v.lever_mm = max_of(sd.value("lever_arm_m", nlohmann::json()), 1e3);
+  }
+  if (const auto u = json("unidentified"); u.is_array() && !u.empty()) {
+    std::string t;
+    for (const auto& p : u)
+      if (p.is_string()) t += (t.empty() ? "" : ", ") + p.get<std::string>();
+    v.warnings.push_back("unidentified (fit): " + t);
+  }
+  if (const auto w = json("warnings"); w.is_array())
+    for (const auto& x : w)
+      if (x.is_string()) v.warnings.push_back("fit: " + x.get<std::string>());
 }
 
 std::optional<MagFigureInput> mag_figure(const imucal::Calibration& c) {
@@ -207,6 +249,7 @@ int report_for_validate(const std::string& dir, const std::string& calibration_p
     sv.unit = s.unit;
     sv.rms = s.errors.rms;
     std::tie(sv.noise_sigma, sv.noise_source) = noise_figure(cal, name);
+    if (const auto c = cal.sensors.find(name); c != cal.sensors.end()) stored_fit_quality(c->second, sv);
     for (const auto& w : runs.front().summary->warnings)
       if (w.starts_with(name + ":") || w.starts_with(name + " ")) sv.warnings.push_back(w);
     in.verdicts.push_back(std::move(sv));
