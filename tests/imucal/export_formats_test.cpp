@@ -320,7 +320,8 @@ TEST(ExportFormats, GSensitivitySignIsTheDatasheetsAndKalibrsA) {
   // +0.1 °/s on z and nothing on x and y.
   std::mt19937_64 rng(1);
   const Eigen::Vector3d raw = simulate_raw(
-      gyr, sensed_value(gyr, GimbalState<double>{}, Eigen::Vector3d::UnitZ(), kStandardGravity, Eigen::Vector3d::Zero()),
+      gyr,
+      sensed_value(gyr, GimbalState<double>{}, Eigen::Vector3d::UnitZ(), kStandardGravity, Eigen::Vector3d::Zero()),
       rng);
   EXPECT_NEAR(raw.z() * k * kRadToDeg, 0.1, 1e-4);
   EXPECT_EQ(raw.x(), 0);

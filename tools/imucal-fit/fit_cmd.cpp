@@ -3,20 +3,20 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <optional>
 #include <imucal/calibration.hpp>
 #include <imucal/encoder_lut.hpp>
 #include <imucal/fit.hpp>
 #include <imucal/mag_fit.hpp>
 #include <imucal/run_log.hpp>
 #include <imucal/time_base.hpp>
-#include <algorithm>
-#include <charconv>
-#include <cmath>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -193,8 +193,8 @@ int run_fit(const Args& a) {
     for (const auto* p : {&a.encoder_lut_x, &a.encoder_lut_y})
       if (!p->empty()) others.push_back(*p);
     if (truth) others.push_back(a.truth);
-    if (const int rc = report_for_fit(a.report, a.logs, logs, *result, o, others, a.quiet, truth ? &*truth : nullptr,
-                                      a.truth);
+    if (const int rc =
+            report_for_fit(a.report, a.logs, logs, *result, o, others, a.quiet, truth ? &*truth : nullptr, a.truth);
         rc != cli::kOk)
       return rc;
   }
@@ -331,8 +331,8 @@ Command add_fit_command(CLI::App& parent) {
                   "Write a report folder here: index.html (self-contained), figures as PNG and SVG, their data "
                   "and gnuplot scripts (needs gnuplot)");
   fit->add_flag("--gyro-gsens", a->gyro_gsens,
-                "Fit each gyro's g-sensitivity G (3x3, omega = M y + b + G f, f the reference specific force at the "
-                "gimbal centre)");
+                "Fit each gyro's g-sensitivity (3x3; stored as the correction G, omega = M y + b + G f, f the "
+                "reference specific force at the gimbal centre; printed as the datasheet's S = -G in deg/s/g)");
   fit->add_flag("--size-effect", a->size_effect,
                 "Fit the accelerometers' size effect: the y and z axes' positions relative to the x axis");
   fit->add_flag("--temperature", a->temperature,

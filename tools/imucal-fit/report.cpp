@@ -327,14 +327,16 @@ imucal::Result<void> sensor_figures(Builder& b, const ReportInput& in, const std
   panels.clear();
   for (int a = 0; a < 3; ++a) {
     panels += fmt::format("set ylabel {}\n", gp_quote(std::string(kAxisName[a]) + " [" + unit + "]")) + time_xlabel(a);
-    panels += trange + fmt::format(
-        "plot \"{0}_signals.dat\" using 1:{1} with lines lw 1.2 lc rgb \"#1f4fbf\" title \"reference\", "
-        "\"\" using 1:{2} with lines lw 0.8 lc rgb \"#d62728\" title \"calibrated\"\n",
-        s, 2 + a, 5 + a);
-    panels += fmt::format("set xrange [{:.6g}:{:.6g}]\n", zoom_from, zoom_to) + fmt::format(
-        "plot \"{0}_zoom.dat\" using 1:{1} with lines lw 1.5 lc rgb \"#1f4fbf\" title \"reference\", "
-        "\"\" using 1:{2} with lines lw 1 lc rgb \"#d62728\" title \"calibrated\"\n",
-        s, 2 + a, 5 + a);
+    panels +=
+        trange + fmt::format(
+                     "plot \"{0}_signals.dat\" using 1:{1} with lines lw 1.2 lc rgb \"#1f4fbf\" title \"reference\", "
+                     "\"\" using 1:{2} with lines lw 0.8 lc rgb \"#d62728\" title \"calibrated\"\n",
+                     s, 2 + a, 5 + a);
+    panels += fmt::format("set xrange [{:.6g}:{:.6g}]\n", zoom_from, zoom_to) +
+              fmt::format(
+                  "plot \"{0}_zoom.dat\" using 1:{1} with lines lw 1.5 lc rgb \"#1f4fbf\" title \"reference\", "
+                  "\"\" using 1:{2} with lines lw 1 lc rgb \"#d62728\" title \"calibrated\"\n",
+                  s, 2 + a, 5 + a);
   }
   figures.push_back(
       {{s + "_calibrated", s + ": reference and calibrated",
@@ -513,8 +515,7 @@ imucal::Result<void> mag_figures(Builder& b, const ReportInput& in) {
     const Eigen::Vector3d y((*raw[0])[i], (*raw[1])[i], (*raw[2])[i]);
     if (!y.allFinite() || !finite(ax[i]) || !finite(ay[i])) continue;
     const Eigen::Vector3d c = cal.map.M * y + cal.map.b;
-    const Eigen::Vector3d p =
-        imucal::C_inner_base(ax[i] * imucal::kDegToRad, ay[i] * imucal::kDegToRad) * m.field_base;
+    const Eigen::Vector3d p = imucal::C_inner_base(ax[i] * imucal::kDegToRad, ay[i] * imucal::kDegToRad) * m.field_base;
     for (int a = 0; a < 3; ++a) {
       cols[a][i] = p[a];
       cols[3 + a][i] = c[a];
@@ -530,7 +531,8 @@ imucal::Result<void> mag_figures(Builder& b, const ReportInput& in) {
   const std::string trange = time_range(t);
   std::string panels;
   for (int a = 0; a < 3; ++a) {
-    panels += time_xlabel(a) + trange + fmt::format("set ylabel {}\n", gp_quote(std::string(kAxisName[a]) + " [" + unit + "]"));
+    panels += time_xlabel(a) + trange +
+              fmt::format("set ylabel {}\n", gp_quote(std::string(kAxisName[a]) + " [" + unit + "]"));
     panels += fmt::format(
         "plot \"{0}.dat\" using 1:{1} with lines lw 1.2 lc rgb \"#1f4fbf\" title \"C_SW·m_W\", "
         "\"\" using 1:{2} with lines lw 0.8 lc rgb \"#d62728\" title \"calibrated\"\n",
@@ -539,16 +541,19 @@ imucal::Result<void> mag_figures(Builder& b, const ReportInput& in) {
     panels += fmt::format("plot \"{0}.dat\" using 1:{1} with lines lw 1 lc rgb \"{2}\" title \"calibrated − model\"\n",
                           name, 8 + a, kAxisColour[a]);
   }
-  return b.add({name, m.sensor + ": calibrated field against the fitted field",
-                "The magnetometer's calibrated field (red) on the field the fit found, m_W turned into S by the "
-                "gimbal's angles (blue), per axis, and their difference (right). The angles are the encoder "
-                "readings as logged (no encoder table, no time offset), so the difference is a little larger than "
-                "the fit's own residual."},
-               dat,
-               {m.sensor + ": calibrated field and model", 1100, 760,
-                multiplot("3,2", fmt::format("{}: calibrated field (red) and the fitted field turned into S (blue) [{}]; right: difference",
-                                             m.sensor, unit),
-                          panels)});
+  return b.add(
+      {name, m.sensor + ": calibrated field against the fitted field",
+       "The magnetometer's calibrated field (red) on the field the fit found, m_W turned into S by the "
+       "gimbal's angles (blue), per axis, and their difference (right). The angles are the encoder "
+       "readings as logged (no encoder table, no time offset), so the difference is a little larger than "
+       "the fit's own residual."},
+      dat,
+      {m.sensor + ": calibrated field and model", 1100, 760,
+       multiplot(
+           "3,2",
+           fmt::format("{}: calibrated field (red) and the fitted field turned into S (blue) [{}]; right: difference",
+                       m.sensor, unit),
+           panels)});
 }
 
 // The gnuplot executable on PATH, or empty.
@@ -651,7 +656,8 @@ std::string verdict_html(const ReportInput& in) {
     h += fmt::format(
         "<tr class=\"verdict\" data-sensor=\"{0}\" data-rms-max=\"{1:.6g}\" data-noise=\"{2:.6g}\" data-ratio=\"{3}\" "
         "data-scale-ppm=\"{4}\" data-angle-deg=\"{5}\" data-offset=\"{6}\" data-lever-mm=\"{7}\" data-warnings=\"{8}\">"
-        "<td>{0}</td><td class=\"mono\">{9:.4g}, {10:.4g}, {11:.4g} {12}</td><td class=\"mono\">{13}<br><small>{14}</small></td>"
+        "<td>{0}</td><td class=\"mono\">{9:.4g}, {10:.4g}, {11:.4g} {12}</td><td "
+        "class=\"mono\">{13}<br><small>{14}</small></td>"
         "<td class=\"mono\"><b>{15}</b></td><td class=\"mono\">{16}</td><td class=\"mono\">{17}</td>"
         "<td class=\"mono\">{18}</td><td class=\"mono\">{19}</td><td class=\"{20}\">{21}</td></tr>\n",
         html_escape(v.sensor), worst, v.noise_sigma, num_or_dash(ratio, "{:.6g}"), num_or_dash(v.scale_ppm, "{:.4g}"),
@@ -767,7 +773,8 @@ imucal::Result<ReportSummary> write_report(const std::filesystem::path& dir, con
       "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>{0}</title>\n<style>\n"
       "body{{font-family:sans-serif;max-width:1150px;margin:1em auto;padding:0 1em;color:#222}}\n"
       "table{{border-collapse:collapse;margin:.5em 0}}td,th{{border:1px solid #ccc;padding:3px 6px;text-align:left;"
-      "vertical-align:top}}\n.mono,pre,code{{font-family:monospace;font-size:12px}}pre{{background:#f6f6f6;padding:.6em;"
+      "vertical-align:top}}\n.mono,pre,code{{font-family:monospace;font-size:12px}}pre{{background:#f6f6f6;padding:."
+      "6em;"
       "overflow-x:auto}}\nfigure{{margin:1.2em 0}}figure img{{width:100%;height:auto;border:1px solid #ddd}}\n"
       "figcaption{{font-size:13px;color:#444}}.warn{{color:#a40}}\n"
       "nav ol.figs{{columns:2;font-size:14px}}#verdict small{{color:#666}}\n</style></head><body>\n<h1>{0}</h1>\n",
@@ -781,9 +788,10 @@ imucal::Result<ReportSummary> write_report(const std::filesystem::path& dir, con
     h += fmt::format("<li><a class=\"fig\" href=\"#{}\">{}</a></li>\n", f.name, html_escape(f.title));
   h += "</ol></li>\n</ol></nav>\n";
   if (!in.truth_text.empty())
-    h += fmt::format("<section id=\"truth\"><h2>Comparison with the truth</h2>\n<p>Against <code>{}</code>.</p>\n"
-                     "<pre>{}</pre></section>\n",
-                     html_escape(in.truth_label), html_escape(in.truth_text));
+    h += fmt::format(
+        "<section id=\"truth\"><h2>Comparison with the truth</h2>\n<p>Against <code>{}</code>.</p>\n"
+        "<pre>{}</pre></section>\n",
+        html_escape(in.truth_label), html_escape(in.truth_text));
   h += "<h2 id=\"provenance\">Provenance</h2>\n<table>\n";
   h += fmt::format("<tr><th>software</th><td>gimbal-imucal {} (imucal-fit)</td></tr>\n", GIMBALCAL_VERSION);
   h += fmt::format("<tr><th>written</th><td>{}</td></tr>\n", now_utc());

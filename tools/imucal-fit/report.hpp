@@ -6,9 +6,9 @@
 #include <Eigen/Core>
 #include <filesystem>
 #include <limits>
-#include <optional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,8 +29,8 @@ struct RunErrors {
 struct SensorVerdict {
   std::string sensor, unit;
   Eigen::Vector3d rms = Eigen::Vector3d::Zero();  // residual RMS per axis, in unit
-  double noise_sigma = 0;      // the sensor's white noise per sample, in unit (0: unknown)
-  std::string noise_source;    // where noise_sigma comes from
+  double noise_sigma = 0;                         // the sensor's white noise per sample, in unit (0: unknown)
+  std::string noise_source;                       // where noise_sigma comes from
   // Largest 1σ of each parameter group over the axes (NaN: not fitted / not known).
   double scale_ppm = std::numeric_limits<double>::quiet_NaN();
   double angle_deg = std::numeric_limits<double>::quiet_NaN();  // non-orthogonality, mounting
@@ -64,11 +64,11 @@ struct ReportInput {
   const imucal::RunLog* applied = nullptr;
   std::vector<RunErrors> errors;           // bar charts, one group per run
   std::map<std::string, std::shared_ptr<const imucal::EncoderLut>> luts;  // "x"/"y"
-  std::vector<SensorVerdict> verdicts;     // the panel at the top (empty: none)
+  std::vector<SensorVerdict> verdicts;                                    // the panel at the top (empty: none)
   std::string verdict_basis = "residual RMS of the fit";
   std::vector<std::string> general_warnings;  // warnings of no one sensor (verdict panel)
-  std::string truth_label, truth_text;     // --truth: its path and the comparison table
-  std::vector<EncoderCurve> encoder_curves;  // encoder self-calibration's e(φ)
+  std::string truth_label, truth_text;        // --truth: its path and the comparison table
+  std::vector<EncoderCurve> encoder_curves;   // encoder self-calibration's e(φ)
   std::optional<MagFigureInput> magnetometer;
 };
 

@@ -5,11 +5,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <limits>
 #include <imucal/fit.hpp>
 #include <imucal/kinematics.hpp>
 #include <imucal/mag_fit.hpp>
 #include <imucal/validation.hpp>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "cli.hpp"
@@ -79,7 +79,8 @@ void fit_verdicts(const imucal::FitResult& result, ReportInput& in) {
       const auto& r = it->second;
       v.scale_ppm = v.angle_deg = v.offset = 0;
       for (int i = 0; i < 3; ++i) {
-        if (r.physical.scale[i] != 0) v.scale_ppm = std::max(v.scale_ppm, r.scale_stddev[i] / r.physical.scale[i] * 1e6);
+        if (r.physical.scale[i] != 0)
+          v.scale_ppm = std::max(v.scale_ppm, r.scale_stddev[i] / r.physical.scale[i] * 1e6);
         v.angle_deg = std::max({v.angle_deg, r.nonorthogonality_stddev_rad[i] * imucal::kRadToDeg,
                                 r.mount_euler_stddev_rad[i] * imucal::kRadToDeg});
         v.offset = std::max(v.offset, r.offset_stddev[i]);
@@ -122,7 +123,8 @@ void stored_fit_quality(const imucal::SensorCalibration& s, SensorVerdict& v) {
   const auto sd = json("stddev");
   const auto scale = json("scale");
   if (sd.is_object()) {
-    if (sd.contains("scale") && scale.is_array() && scale.size() == 3 && sd["scale"].is_array() && sd["scale"].size() == 3) {
+    if (sd.contains("scale") && scale.is_array() && scale.size() == 3 && sd["scale"].is_array() &&
+        sd["scale"].size() == 3) {
       v.scale_ppm = 0;
       for (int i = 0; i < 3; ++i)
         if (scale[i].is_number() && sd["scale"][i].is_number() && scale[i].get<double>() != 0)

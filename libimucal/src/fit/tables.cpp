@@ -27,10 +27,10 @@ std::string calibration_table(const Calibration& c) {
 
 std::string fit_table(const FitSummary& sum) {
   const Calibration& c = sum.calibration;
-  std::string s = fmt::format(
-      "angles in deg; gravity {:.5f} m/s^2, base tilt x {:+.4f}±{:.4f} deg, y {:+.4f}±{:.4f} deg\n", c.gravity_m_s2,
-      c.base_tilt_rad[0] * kRadToDeg, sum.base_tilt_stddev_rad[0] * kRadToDeg, c.base_tilt_rad[1] * kRadToDeg,
-      sum.base_tilt_stddev_rad[1] * kRadToDeg);
+  std::string s =
+      fmt::format("angles in deg; gravity {:.5f} m/s^2, base tilt x {:+.4f}±{:.4f} deg, y {:+.4f}±{:.4f} deg\n",
+                  c.gravity_m_s2, c.base_tilt_rad[0] * kRadToDeg, sum.base_tilt_stddev_rad[0] * kRadToDeg,
+                  c.base_tilt_rad[1] * kRadToDeg, sum.base_tilt_stddev_rad[1] * kRadToDeg);
   for (std::size_t i = 0; i < sum.time_offsets_s.size(); ++i)
     s += fmt::format("time offset (log {}) {:+.3f}±{:.3f} ms\n", i + 1, sum.time_offsets_s[i] * 1e3,
                      i < sum.time_offset_stddev_s.size() ? sum.time_offset_stddev_s[i] * 1e3 : 0.0);
@@ -90,10 +90,11 @@ std::string model_comparison_table(const FitSummary& sum) {
 std::string truth_comparison_table(const Calibration& est, const Calibration& truth) {
   // One angle unit, mrad: the errors are small. The fitted tilt is a result, not an error.
   std::string s = "errors against truth (angles in mrad)\n";
-  s += fmt::format("base tilt [mrad]: fitted x {:+.3f}, y {:+.3f}; truth x {:+.3f}, y {:+.3f}; error x {:+.3f}, y {:+.3f}\n",
-                   est.base_tilt_rad[0] * 1e3, est.base_tilt_rad[1] * 1e3, truth.base_tilt_rad[0] * 1e3,
-                   truth.base_tilt_rad[1] * 1e3, (est.base_tilt_rad[0] - truth.base_tilt_rad[0]) * 1e3,
-                   (est.base_tilt_rad[1] - truth.base_tilt_rad[1]) * 1e3);
+  s += fmt::format(
+      "base tilt [mrad]: fitted x {:+.3f}, y {:+.3f}; truth x {:+.3f}, y {:+.3f}; error x {:+.3f}, y {:+.3f}\n",
+      est.base_tilt_rad[0] * 1e3, est.base_tilt_rad[1] * 1e3, truth.base_tilt_rad[0] * 1e3,
+      truth.base_tilt_rad[1] * 1e3, (est.base_tilt_rad[0] - truth.base_tilt_rad[0]) * 1e3,
+      (est.base_tilt_rad[1] - truth.base_tilt_rad[1]) * 1e3);
   s += fmt::format("{:<6} {:>16} {:>18} {:>14} {:<6} {:>16}\n", "sensor", "max|scale|[ppm]", "max|misalign|[mrad]",
                    "max|offset|", "unit", "max|lever|[mm]");
   for (const auto& [name, e] : est.sensors) {

@@ -313,10 +313,11 @@ std::string terms_table(const FitSummary& sum) {
       // In deg/s per g with the datasheet's sign: S = −G is what the gyro reads too much
       // per g (reading = true + S·f). The JSON's g_sensitivity is the correction G.
       const double k = -kRadToDeg * kStandardGravity;
-      s += fmt::format("{} g-sensitivity S [deg/s/g] +-1 sigma, datasheet sign: reading = true + S*f, f at ({:+.1f}, "
-                       "{:+.1f}, {:+.1f}) mm (JSON g_sensitivity is the correction G = -S){}\n",
-                       name, t.g_sensitivity_position_m[0] * 1e3, t.g_sensitivity_position_m[1] * 1e3,
-                       t.g_sensitivity_position_m[2] * 1e3, unid("g_sensitivity") ? ": unidentified" : "");
+      s += fmt::format(
+          "{} g-sensitivity S [deg/s/g] +-1 sigma, datasheet sign: reading = true + S*f, f at ({:+.1f}, "
+          "{:+.1f}, {:+.1f}) mm (JSON g_sensitivity is the correction G = -S){}\n",
+          name, t.g_sensitivity_position_m[0] * 1e3, t.g_sensitivity_position_m[1] * 1e3,
+          t.g_sensitivity_position_m[2] * 1e3, unid("g_sensitivity") ? ": unidentified" : "");
       for (int i = 0; i < 3; ++i)
         s += fmt::format("  {}: {:+.4f}±{:.4f}  {:+.4f}±{:.4f}  {:+.4f}±{:.4f}\n", kAxis[i],
                          (*t.g_sensitivity)(i, 0) * k, (*sd.g_sensitivity)(i, 0) * -k, (*t.g_sensitivity)(i, 1) * k,

@@ -5,17 +5,17 @@
 #include <fmt/format.h>
 
 #include <Eigen/LU>
-#include <algorithm>
-#include <array>
-#include <tuple>
 #include <Eigen/QR>
 #include <Eigen/SVD>
+#include <algorithm>
+#include <array>
 #include <charconv>
 #include <cmath>
 #include <imucal/sensor_terms.hpp>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <stdexcept>
+#include <tuple>
 
 #include "number_text.hpp"
 
@@ -305,8 +305,9 @@ Result<ExportResult> export_openvins(const Calibration& c, const ExportOptions& 
   s += noise_lines(*in, "  ");
   s += fmt::format("  rostopic: {}\n  time_offset: 0.0\n  update_rate: {}\n  model: \"kalibr\"\n", o.rostopic,
                    real(update_rate(*in, o)));
-  s += yaml_matrix("Tw", in->T_w, "  ") + yaml_matrix("R_IMUtoGYRO", in->R_IG, "  ") + yaml_matrix("Ta", in->T_a, "  ") +
-       yaml_matrix("R_IMUtoACC", Eigen::Matrix3d::Identity(), "  ") + yaml_matrix("Tg", in->A * in->R_IG, "  ");
+  s += yaml_matrix("Tw", in->T_w, "  ") + yaml_matrix("R_IMUtoGYRO", in->R_IG, "  ") +
+       yaml_matrix("Ta", in->T_a, "  ") + yaml_matrix("R_IMUtoACC", Eigen::Matrix3d::Identity(), "  ") +
+       yaml_matrix("Tg", in->A * in->R_IG, "  ");
   out.text = std::move(s);
   out.represented.gravity_m_s2 = c.gravity_m_s2;
   return out;

@@ -221,8 +221,8 @@ std::string MagFitSummary::full() const {
       "  scale {:.6g} {:.6g} {:.6g} {}/count; non-orthogonality {:.4f} {:.4f} {:.4f}; "
       "mounting (Euler xyz) {:.3f} {:.3f} {:.3f}\n",
       d.scale[0], d.scale[1], d.scale[2], unit, d.nonorthogonality_rad[0] * kRadToDeg,
-      d.nonorthogonality_rad[1] * kRadToDeg, d.nonorthogonality_rad[2] * kRadToDeg, d.mount_euler_xyz_rad[0] * kRadToDeg, d.mount_euler_xyz_rad[1] * kRadToDeg,
-      d.mount_euler_xyz_rad[2] * kRadToDeg);
+      d.nonorthogonality_rad[1] * kRadToDeg, d.nonorthogonality_rad[2] * kRadToDeg,
+      d.mount_euler_xyz_rad[0] * kRadToDeg, d.mount_euler_xyz_rad[1] * kRadToDeg, d.mount_euler_xyz_rad[2] * kRadToDeg);
   s += fmt::format("  field stddev ({:.2g}, {:.2g}, {:.2g}) {}; observability {:.3f}\n", field_base_stddev.x(),
                    field_base_stddev.y(), field_base_stddev.z(), unit, observability);
   s += fmt::format("  residual rms per axis {:.4g} {:.4g} {:.4g} {}\n", c.residual.rms.x(), c.residual.rms.y(),
