@@ -3,6 +3,9 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <imucal/calibration.hpp>
@@ -11,11 +14,9 @@
 #include <imucal/mag_fit.hpp>
 #include <imucal/run_log.hpp>
 #include <imucal/time_base.hpp>
-#include <algorithm>
-#include <charconv>
-#include <cmath>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -178,20 +179,26 @@ int run_fit(const Args& a) {
     std::fputs(imucal::fit_table(summary).c_str(), stdout);
     if (summary.magnetometer) std::fputs(("\n" + summary.magnetometer->full()).c_str(), stdout);
   }
+  std::optional<imucal::Calibration> truth;
+  if (!a.truth.empty()) {
+    auto t = read_calibration_file(a.truth, "imucal-fit");
+    if (!t) {
+      fmt::print(stderr, "imucal-fit: {}\n", t.error().what());
+      return cli::kRuntimeFailure;
+    }
+    truth = std::move(*t);
+  }
   if (!a.report.empty()) {
     std::vector<std::string> others;
     for (const auto* p : {&a.encoder_lut_x, &a.encoder_lut_y})
       if (!p->empty()) others.push_back(*p);
-    if (const int rc = report_for_fit(a.report, a.logs, logs, *result, o, others, a.quiet); rc != cli::kOk) return rc;
+    if (truth) others.push_back(a.truth);
+    if (const int rc =
+            report_for_fit(a.report, a.logs, logs, *result, o, others, a.quiet, truth ? &*truth : nullptr, a.truth);
+        rc != cli::kOk)
+      return rc;
   }
-  if (!a.truth.empty()) {
-    auto truth = read_calibration_file(a.truth, "imucal-fit");
-    if (!truth) {
-      fmt::print(stderr, "imucal-fit: {}\n", truth.error().what());
-      return cli::kRuntimeFailure;
-    }
-    std::fputs(("\n" + imucal::truth_comparison_table(result->calibration, *truth)).c_str(), stdout);
-  }
+  if (truth) std::fputs(("\n" + imucal::truth_comparison_table(result->calibration, *truth)).c_str(), stdout);
   return cli::kOk;
 }
 
@@ -324,8 +331,8 @@ Command add_fit_command(CLI::App& parent) {
                   "Write a report folder here: index.html (self-contained), figures as PNG and SVG, their data "
                   "and gnuplot scripts (needs gnuplot)");
   fit->add_flag("--gyro-gsens", a->gyro_gsens,
-                "Fit each gyro's g-sensitivity G (3x3, omega = M y + b + G f, f the reference specific force at the "
-                "gimbal centre)");
+                "Fit each gyro's g-sensitivity (3x3; stored as the correction G, omega = M y + b + G f, f the "
+                "reference specific force at the gimbal centre; printed as the datasheet's S = -G in deg/s/g)");
   fit->add_flag("--size-effect", a->size_effect,
                 "Fit the accelerometers' size effect: the y and z axes' positions relative to the x axis");
   fit->add_flag("--temperature", a->temperature,
