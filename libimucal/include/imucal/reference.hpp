@@ -42,9 +42,10 @@ struct Motion {
   std::size_t size() const noexcept { return t_s.size(); }
 };
 
-// Rows whose t or encoder angles are missing are skipped. Errors: missing columns
-// (`t`, `x_angle_meas`, `y_angle_meas`; `x_w_meas`/`y_w_meas` for RateSource::servo),
-// non-increasing time, too few rows.
+// Rows whose t or encoder angles are missing are skipped. The rows' instants come from
+// time_base() (t may be a receive time that jitters and repeats). Errors: missing
+// columns (`t`, `x_angle_meas`, `y_angle_meas`; `x_w_meas`/`y_w_meas` for
+// RateSource::servo), a time base that cannot be derived, too few rows.
 IMUCAL_EXPORT Result<Motion> reference_motion(const RunLog& log, const ReferenceOptions& options = {});
 
 }  // namespace imucal

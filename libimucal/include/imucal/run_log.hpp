@@ -111,8 +111,9 @@ struct ReadLogOptions {
   // Columns the caller cannot do without: a header lacking one is a parse error at
   // the header line that names the missing column and the columns the file has.
   std::vector<std::string> required_columns;
-  // log-format.md: `t` is monotonic. When set, a row whose t is not above the previous
-  // row's is a parse error at its line (rows with an empty t are not compared).
+  // log-format.md: `t` is non-decreasing (a receive time may repeat). When set, a row
+  // whose t is not above the previous row's is a parse error at its line (rows with an
+  // empty t are not compared): for callers that need strictly increasing stamps.
   bool require_increasing_time = false;
   // Columns made from others (--map); their sources must hold numbers, and a
   // required column may be a map's target.
