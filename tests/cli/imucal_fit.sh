@@ -27,6 +27,18 @@ check "-o - writes JSON to stdout" 0 $?
 [[ $(grep -c '"format"' "$tmp/stdout.json") -eq 1 && ! -s "$tmp/quiet.err" ]]
 check "-q keeps stderr empty, JSON printed once" 0 $?
 
+# Options before the log start the default fit too.
+"$bin/imucal-fit" -o "$tmp/cal_first.json" -q "$tmp/run.csv" >/dev/null 2>"$tmp/first.err"
+check "options before the log: the fit runs" 0 $?
+cmp -s "$tmp/cal.json" "$tmp/cal_first.json"
+check "options before the log: the same calibration as after it" 0 $?
+
+# A folder that does not exist is found before the fit: one line, no fit ran.
+"$bin/imucal-fit" "$tmp/run.csv" -o "$tmp/no/such/cal.json" >/dev/null 2>"$tmp/nofolder.err"
+check "-o into a missing folder fails" 1 $?
+[[ $(cat "$tmp/nofolder.err") == "imucal-fit: $tmp/no/such/cal.json: the folder $tmp/no/such does not exist" ]]
+check "-o into a missing folder: the only line names the folder, before the fit" 0 $?
+
 "$bin/imucal-fit" --bogus-flag "$tmp/run.csv" >/dev/null 2>&1
 check "unknown flag is a usage error" 2 $?
 "$bin/imucal-fit" "$tmp/missing.csv" >/dev/null 2>&1

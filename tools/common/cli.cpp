@@ -1,7 +1,11 @@
 #include "cli.hpp"
 
+#include <fmt/format.h>
+
 #include <csignal>
 #include <cstdio>
+#include <filesystem>
+#include <imucal/output_file.hpp>
 
 namespace cli {
 
@@ -35,6 +39,36 @@ int parse(CLI::App& app, int argc, char** argv) {
     return kUsage;
   }
   return -1;
+}
+
+int check_input_files(std::string_view who, const std::vector<std::string>& paths) {
+  for (const auto& p : paths) {
+    std::error_code ec;
+    const auto st = std::filesystem::status(p, ec);
+    if (!std::filesystem::exists(st)) {
+      fmt::print(stderr, "{}: {}: no such file\n", who, p);
+      return kUsage;
+    }
+    if (std::filesystem::is_directory(st)) {
+      fmt::print(stderr, "{}: {}: is a folder, not a file\n", who, p);
+      return kUsage;
+    }
+  }
+  return kOk;
+}
+
+int check_outputs(std::string_view who, const std::vector<std::string>& files,
+                  const std::vector<std::string>& folders) {
+  for (const auto* list : {&files, &folders})
+    for (const auto& p : *list) {
+      if (p.empty() || p == "-") continue;
+      const auto r = list == &files ? imucal::check_output_file(p) : imucal::check_output_folder(p);
+      if (!r) {
+        fmt::print(stderr, "{}: {}\n", who, r.error().what());
+        return kRuntimeFailure;
+      }
+    }
+  return kOk;
 }
 
 void install_signal_flag() {

@@ -26,6 +26,7 @@ struct Args {
 };
 
 int run_apply(const Args& a) {
+  if (const int rc = cli::check_outputs("imucal-fit", {a.output}); rc != cli::kOk) return rc;
   auto cal = read_si_calibration(a.calibration);
   if (!cal) {
     fmt::print(stderr, "imucal-fit: {}\n", cal.error().what());

@@ -22,6 +22,7 @@ struct Args {
 };
 
 int run_convert(const Args& a) {
+  if (const int rc = cli::check_outputs("imucal-fit convert", {a.output}); rc != cli::kOk) return rc;
   auto log = read_log("imucal-fit convert", a.input, a.quiet);
   if (!log) {
     fmt::print(stderr, "imucal-fit convert: {}\n", log.error().what());

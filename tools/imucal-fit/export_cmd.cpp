@@ -5,9 +5,9 @@
 #include <fmt/format.h>
 
 #include <cstdio>
-#include <fstream>
 #include <imucal/calibration.hpp>
 #include <imucal/export_formats.hpp>
+#include <imucal/output_file.hpp>
 #include <memory>
 #include <string>
 #include <vector>
@@ -31,6 +31,7 @@ struct Args {
 };
 
 int run_export(Args a) {
+  if (const int rc = cli::check_outputs("imucal-fit", {a.output}); rc != cli::kOk) return rc;
   auto cal = read_calibration_file(a.calibration, "imucal-fit");
   if (!cal) {
     fmt::print(stderr, "imucal-fit: {}\n", cal.error().what());
@@ -68,11 +69,8 @@ int run_export(Args a) {
   if (a.output == "-") {
     std::fputs(r->text.c_str(), stdout);
   } else {
-    std::ofstream out(a.output, std::ios::binary | std::ios::trunc);
-    out << r->text;
-    out.close();
-    if (!out) {
-      fmt::print(stderr, "imucal-fit: {}: cannot write\n", a.output);
+    if (auto w = imucal::write_text_file(a.output, r->text); !w) {
+      fmt::print(stderr, "imucal-fit: {}\n", w.error().what());
       return cli::kRuntimeFailure;
     }
     if (!a.quiet) fmt::print(stderr, "imucal-fit: wrote {} ({})\n", a.output, a.target);

@@ -57,7 +57,29 @@ struct Args {
   std::string temp_column;
 };
 
+// The names on the command line, before any work: the logs exist, every output can be
+// written (a typo in a folder must not cost the fit).
+int check_paths(const Args& a) {
+  if (a.logs.empty()) {
+    fmt::print(stderr,
+               "imucal-fit: no run log given; type imucal-fit RUN.csv -o CAL.json (imucal-fit --help lists the "
+               "subcommands)\n");
+    return cli::kUsage;
+  }
+  std::error_code ec;
+  if (!std::filesystem::exists(a.logs.front(), ec)) {
+    fmt::print(stderr,
+               "imucal-fit: {}: no such file; type a run log first (imucal-fit RUN.csv -o CAL.json) or a "
+               "subcommand (imucal-fit --help lists them)\n",
+               a.logs.front());
+    return cli::kUsage;
+  }
+  if (const int rc = cli::check_input_files("imucal-fit", a.logs); rc != cli::kOk) return rc;
+  return cli::check_outputs("imucal-fit", {a.output, a.encoder_lut_out_x, a.encoder_lut_out_y}, {a.report});
+}
+
 int run_fit(const Args& a) {
+  if (const int rc = check_paths(a); rc != cli::kOk) return rc;
   imucal::FitOptions o;
   o.sensors = a.sensors;
   o.gravity_m_s2 = a.gravity;
@@ -242,13 +264,11 @@ imucal::Result<imucal::Calibration> read_si_calibration(const std::string& path)
 Command add_fit_command(CLI::App& parent) {
   auto a = std::make_shared<Args>();
   auto* fit = parent.add_subcommand("fit", "Fit every sensor in a run log (the default subcommand)");
-  // An unknown option's value must not be taken for a log ("File does not exist: affine").
-  fit->validate_positionals();
+  // No ->required() and no CLI::ExistingFile here: run_fit checks the names, because
+  // CLI11 answers a missing one with "logs is required" or "argument was not expected".
   fit->add_option("logs", a->logs,
                   "Run log(s) in the gimbal-log/1 CSV format; several runs of one IMU are fitted together "
-                  "(shared parameters and tilt, one time offset per log)")
-      ->required()
-      ->check(CLI::ExistingFile);
+                  "(shared parameters and tilt, one time offset per log)");
   fit->add_option("--model", a->model,
                   "Sensor model: affine (M, b), seed1 diag(s)(DCM y + o), seed2 diag(s) DCM y + o, or best "
                   "(all three, lowest BIC per sensor, comparison table)")

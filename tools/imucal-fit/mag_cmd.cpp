@@ -26,6 +26,7 @@ struct Args {
 };
 
 int run_mag(const Args& a) {
+  if (const int rc = cli::check_outputs("imucal-fit mag", {a.output}); rc != cli::kOk) return rc;
   imucal::MagFitOptions o;
   o.sensor = a.sensor;
   if (a.field_ut > 0) o.field_uT = a.field_ut;

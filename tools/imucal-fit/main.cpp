@@ -1,7 +1,11 @@
 // imucal-fit: calibrate an IMU's sensors from recorded gimbal runs.
 //   imucal-fit RUN.csv -o CAL.json        (short for `imucal-fit fit …`)
 
+#include <fmt/format.h>
+
+#include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "cli.hpp"
@@ -29,11 +33,23 @@ int main(int argc, char** argv) {
   };
   for (const auto& c : commands)
     if (c.app->get_name() != "export") imucal_fit::add_map_option(*c.app);
-  if (argc > 1 && argv[1][0] != '-') {
-    bool known = false;
-    for (const auto& c : commands) known = known || c.app->get_name() == argv[1];
-    if (!known) args.insert(args.begin() + 1, fit_word);
+  // Whatever is not a subcommand goes to fit, options before the log too
+  // (`imucal-fit -o cal.json run.csv`); only the top level's own flags stay.
+  const std::string first = argc > 1 ? argv[1] : "";
+  bool known = first == "-h" || first == "--help" || first == "--help-all" || first == "--version";
+  for (const auto& c : commands) known = known || c.app->get_name() == first;
+  if (first == "report" && !std::filesystem::is_regular_file(first)) {
+    // The report is an option of fit and validate, not a subcommand of its own.
+    std::string rest;
+    for (int i = 2; i < argc; ++i)
+      if (const std::string_view w = argv[i]; w != "-h" && w != "--help") rest += std::string(" ") + argv[i];
+    fmt::print(stderr,
+               "imucal-fit: report is not a subcommand; type imucal-fit{} --report DIR (fit and validate write "
+               "reports: imucal-fit validate CAL.json RUN.csv --report DIR)\n",
+               rest.empty() ? " RUN.csv" : rest);
+    return cli::kUsage;
   }
+  if (!known) args.insert(args.begin() + 1, fit_word);
   if (const int rc = cli::parse(app, static_cast<int>(args.size()), args.data()); rc >= 0) return rc;
   for (const auto& c : commands)
     if (c.app->parsed()) return c.run();

@@ -77,6 +77,7 @@ imucal::Result<std::map<std::string, Series>> load(const Args& a) {
 }
 
 int run_noise(const Args& a) {
+  if (const int rc = cli::check_outputs("imucal-fit noise", {a.output}); rc != cli::kOk) return rc;
   imucal::AllanOptions opt;
   opt.points_per_decade = a.points_per_decade;
   if (const auto err = opt.validate(); !err.empty()) {

@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <ctime>
 #include <fstream>
+#include <imucal/output_file.hpp>
 #include <iterator>
 #include <limits>
 #include <sstream>
@@ -102,11 +103,7 @@ std::string envelope_table(const std::vector<double>& t, const std::vector<const
 }
 
 imucal::Result<void> write_text(const fs::path& p, const std::string& text) {
-  std::ofstream f(p, std::ios::binary | std::ios::trunc);
-  f << text;
-  f.close();
-  if (!f) return fail(Errc::io_error, "cannot write " + p.string());
-  return {};
+  return imucal::write_text_file(p, text);
 }
 
 std::string read_bytes(const fs::path& p) {
@@ -547,7 +544,8 @@ std::string base64(std::string_view bytes) {
 
 imucal::Result<ReportSummary> write_report(const std::filesystem::path& dir, const ReportInput& in) {
   std::error_code ec;
-  fs::create_directories(dir, ec);
+  // One level, as check_output_folder() promised: a typo in a parent is refused, not created.
+  fs::create_directory(dir, ec);
   if (ec) return fail(Errc::io_error, fmt::format("cannot create {}: {}", dir.string(), ec.message()));
   Builder b{dir, {}};
   if (in.calibration && in.log && in.applied)

@@ -46,6 +46,7 @@ imucal::Result<imucal::ImuSeries> load(const Args& a) {
 }
 
 int run_static(const Args& a) {
+  if (const int rc = cli::check_outputs("imucal-fit static", {a.output}); rc != cli::kOk) return rc;
   imucal::StaticCalibrationOptions o;
   o.gravity_m_s2 = a.gravity;
   o.detector.window_s = a.window_s;

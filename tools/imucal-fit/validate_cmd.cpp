@@ -42,6 +42,7 @@ std::string json_errors(const imucal::ValidationSummary& v) {
 }
 
 int run_validate(const Args& a) {
+  if (const int rc = cli::check_outputs("imucal-fit", {}, {a.report}); rc != cli::kOk) return rc;
   auto cal = read_si_calibration(a.calibration);
   if (!cal) {
     fmt::print(stderr, "imucal-fit: {}\n", cal.error().what());

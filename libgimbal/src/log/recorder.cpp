@@ -15,6 +15,7 @@
 #include <fmt/format.h>
 #include <gimbal/recorder.hpp>
 #include <gimbal/version.hpp>
+#include <imucal/output_file.hpp>
 
 namespace gimbal {
 
@@ -161,7 +162,6 @@ std::string matlab_suggestion(std::string_view stem) {
   return out;
 }
 
-std::string folder_text(const std::filesystem::path& p) { return p.empty() ? std::string(".") : p.string(); }
 }  // namespace
 
 std::optional<std::string> matlab_name_problem(const std::filesystem::path& path) {
@@ -192,12 +192,12 @@ Result<void> check_recording_paths(const RecorderOptions& o) {
       return imucal::fail(Errc::invalid_data, "exists; a recording never replaces a file unless asked to (--force)",
                           p.string());
     const std::filesystem::path dir = p.parent_path();
-    if (!dir.empty() && !std::filesystem::is_directory(dir, ec) &&
-        !(may_create_folder &&
-          std::filesystem::is_directory(dir.has_parent_path() ? dir.parent_path() : std::filesystem::path("."), ec)))
+    const bool folder_missing = !dir.empty() && !std::filesystem::is_directory(dir, ec);
+    // The default logs/ folder is created (one level), so its parent is what must take it.
+    if (may_create_folder && folder_missing && imucal::check_output_folder(dir)) return {};
+    if (auto r = imucal::check_output_file(p); !r)
       return imucal::fail(Errc::invalid_data,
-                          fmt::format("the folder {} does not exist (only the default logs/ folder is created)",
-                                      folder_text(dir)),
+                          r.error().message + (folder_missing ? " (only the default logs/ folder is created)" : ""),
                           p.string());
     return {};
   };
