@@ -68,10 +68,12 @@ TEST(SerialPort, MissingDeviceIsUnavailable) {
   EXPECT_EQ(port.error().file, "/dev/ttyUSB-does-not-exist");
 }
 
-TEST(SerialPort, NonTtyIsAnIoError) {
+TEST(SerialPort, NonTtyIsRefusedAsNotASerialPort) {
+  // Not "ioctl(TIOCEXCL): Inappropriate ioctl for device": the path is the mistake.
   auto port = SerialPort::open("/dev/null");
   ASSERT_FALSE(port);
-  EXPECT_EQ(port.error().code, Errc::io_error);
+  EXPECT_EQ(port.error().code, Errc::unsupported);
+  EXPECT_EQ(port.error().what(), "/dev/null: not a serial port (TTY)");
 }
 
 TEST(SerialPort, FtdiOnlyCallsFailQuietlyOnAPty) {

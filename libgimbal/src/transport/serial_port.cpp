@@ -102,6 +102,9 @@ Result<std::unique_ptr<SerialPort>> SerialPort::open(const std::string& path, co
   }
   // From here the Impl owns fd and closes it on every error path.
   auto impl = std::make_unique<Impl>(fd, path, options.baud);
+  // Before the lock file and the termios calls, whose ENOTTY ("Inappropriate ioctl
+  // for device") does not say that the path is simply not a serial port.
+  if (!::isatty(fd)) return imucal::fail(Errc::unsupported, "not a serial port (TTY)", path);
   auto fail_errno = [&](const char* what) { return imucal::fail(Errc::io_error, detail::errno_text(what, errno), path); };
 
   if (options.lock) {
