@@ -17,6 +17,22 @@ expect_text "magnetometer fitted in the same run" "$tmp/out.txt" "^magnetometer:
 grep -q '"format": "imucal-calibration/1"' "$tmp/cal.json"
 check "calibration JSON written with its format tag" 0 $?
 
+# The magnetometer was fitted normalised (no --field-ut) and the truth is in uT: it is
+# not compared (said once), rather than a ~1e6 ppm "scale error" that is the field.
+[[ $(awk '/errors against truth/{on=1; next} on && $1 == "comp" && NF >= 5' "$tmp/out.txt" | wc -l) -eq 0 ]]
+check "normalised magnetometer: no comparison row" 0 $?
+[[ $(grep -cxF "comp: not compared: the estimate is in normalised, the truth in uT (fit with --field-ut, the truth's field strength)" "$tmp/out.txt") -eq 1 ]]
+check "normalised magnetometer: said once, with what to give" 0 $?
+# With the synthetic field's strength, |(20, 0, -44)| uT = 48.332 uT, comp is compared:
+# its scale error under the same 1000 ppm bound as the other sensors.
+"$bin/imucal-fit" "$tmp/run.csv" --truth "$tmp/truth.json" --field-ut 48.332 -q >"$tmp/out_ut.txt" 2>/dev/null
+check "fit with --field-ut succeeds" 0 $?
+comp=$(awk '/errors against truth/{on=1; next} on && $1 == "comp" {print $2}' "$tmp/out_ut.txt")
+awk -v w="${comp:-nan}" 'BEGIN{exit !(w > 0 && w < 1000)}'
+check "comp scale error with --field-ut ${comp:-missing} ppm < 1000 ppm" 0 $?
+"$bin/imucal-fit" fit --help >"$tmp/fit_help.txt" 2>&1
+expect_text "--sensors help names the magnetometer default" "$tmp/fit_help.txt" "the magnetometer comp, normalised"
+
 # Accuracy through the tool, not only the library: every scale error under 1000 ppm.
 worst=$(awk '/errors against truth/{on=1; next} on && NF>=5 && $1 ~ /^(acc|gyr)/ {if ($2>m) m=$2} END{print m+0}' "$tmp/out.txt")
 awk -v w="$worst" 'BEGIN{exit !(w > 0 && w < 1000)}'

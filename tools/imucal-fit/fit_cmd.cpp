@@ -263,7 +263,7 @@ imucal::Result<imucal::Calibration> read_si_calibration(const std::string& path)
 
 Command add_fit_command(CLI::App& parent) {
   auto a = std::make_shared<Args>();
-  auto* fit = parent.add_subcommand("fit", "Fit every sensor in a run log (the default subcommand)");
+  auto* fit = parent.add_subcommand("fit", "Fit the gyros, accelerometers and magnetometer of a run log (the default subcommand)");
   // No ->required() and no CLI::ExistingFile here: run_fit checks the names, because
   // CLI11 answers a missing one with "logs is required" or "argument was not expected".
   fit->add_option("logs", a->logs,
@@ -294,7 +294,8 @@ Command add_fit_command(CLI::App& parent) {
       ->check(CLI::NonNegativeNumber);
   fit->add_flag("--no-stddev", a->no_stddev, "Skip the standard deviations (slightly faster)");
   fit->add_option("-o,--output", a->output, "Write the calibration JSON here ('-' for stdout)");
-  fit->add_option("--sensors", a->sensors, "Sensors to fit (default: every gyro and accelerometer in the log)")
+  fit->add_option("--sensors", a->sensors, "Sensors to fit (default: every gyro and accelerometer in the log and, when the log has it, "
+                  "the magnetometer comp, normalised to a field of 1 unless --field-ut)")
       ->delimiter(',')
       ->check(CLI::IsMember({"acc1", "acc2", "gyr1", "gyr2", "comp"}));
   fit->add_option("--gravity", a->gravity, "Local gravity, m/s^2")->capture_default_str()->check(CLI::PositiveNumber);

@@ -16,7 +16,7 @@ int main(int argc, char** argv) {
   imucal_fit::set_command_line(argc, argv);
   std::vector<char*> args(argv, argv + argc);
   static char fit_word[] = "fit";
-  CLI::App app{"imucal-fit: calibrate an IMU's gyroscopes and accelerometers from gimbal run logs"};
+  CLI::App app{"imucal-fit: calibrate an IMU's gyroscopes, accelerometers and magnetometer from gimbal run logs"};
   app.set_version_flag("--version", std::string("imucal-fit ") + GIMBALCAL_VERSION);
   app.require_subcommand(1);
   app.footer(cli::exit_codes_help(true, false));

@@ -60,7 +60,7 @@ IMUCAL_EXPORT std::string_view to_string(RobustLoss l) noexcept;
 IMUCAL_EXPORT std::optional<RobustLoss> parse_robust_loss(std::string_view s) noexcept;
 
 struct FitOptions {
-  std::vector<std::string> sensors;  // empty: every gyroscope and accelerometer in the log
+  std::vector<std::string> sensors;  // empty: every gyro and accel in the log, and comp (below)
   FitModel model = FitModel::affine;
   double gravity_m_s2 = 9.80665;     // local g
   bool fit_base_tilt = true;
@@ -226,7 +226,9 @@ IMUCAL_EXPORT std::string encoder_harmonics_table(const FitSummary& s);
 // FitModel::best: one row per sensor and model.
 IMUCAL_EXPORT std::string model_comparison_table(const FitSummary& s);
 // Errors of `estimate` against `truth` per sensor: scale (ppm), misalignment (mrad),
-// offset, lever arm (mm), tilt (mrad).
+// offset, lever arm (mm), tilt (mrad). A sensor whose unit differs from the truth's (a
+// magnetometer fitted "normalised", a truth in uT) is not compared: one line under the
+// table says so.
 IMUCAL_EXPORT std::string truth_comparison_table(const Calibration& estimate, const Calibration& truth);
 
 }  // namespace imucal

@@ -92,9 +92,18 @@ std::string truth_comparison_table(const Calibration& est, const Calibration& tr
                               (est.base_tilt_rad[1] - truth.base_tilt_rad[1]) * 1e3);
   s += fmt::format("{:<6} {:>16} {:>18} {:>14} {:<6} {:>16}\n", "sensor", "max|scale|[ppm]", "max|misalign|[mrad]",
                    "max|offset|", "unit", "max|lever|[mm]");
+  std::string skipped;
   for (const auto& [name, e] : est.sensors) {
     const auto it = truth.sensors.find(name);
     if (it == truth.sensors.end()) continue;
+    // A magnetometer fitted without the field strength is in units of |m_W| = 1: every
+    // scale would differ by the field itself (~1e6 ppm), which says nothing of the fit.
+    if (e.unit != it->second.unit) {
+      skipped += fmt::format("{}: not compared: the estimate is in {}, the truth in {}{}\n", name, e.unit,
+                             it->second.unit,
+                             e.unit == "normalised" ? " (fit with --field-ut, the truth's field strength)" : "");
+      continue;
+    }
     const AffineError err = compare(e.map, it->second.map);
     std::string lever = "-";
     if (e.lever_arm_m && it->second.lever_arm_m)
@@ -102,7 +111,7 @@ std::string truth_comparison_table(const Calibration& est, const Calibration& tr
     s += fmt::format("{:<6} {:>16.1f} {:>18.4f} {:>14.3e} {:<6} {:>16}\n", name, err.max_scale_ppm(),
                      err.max_misalign_rad() * 1e3, err.max_offset(), e.unit, lever);
   }
-  return s;
+  return s + skipped;
 }
 
 }  // namespace imucal
