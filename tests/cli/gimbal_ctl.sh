@@ -28,6 +28,26 @@ for sub in list status send zero manual run chirp monitor; do
   check "$sub --help exits 0" 0 $?
   expect_text "$sub --help has examples" "$tmp/h_$sub.txt" "Examples:"
 done
+# manual --help shows the defaults of --servo and --mode, as the other options do.
+expect_text "manual --help shows --servo's default" "$tmp/h_manual.txt" "--servo TEXT:\{x,y,both\}=both$"
+expect_text "manual --help shows --mode's default" "$tmp/h_manual.txt" "--mode TEXT:\{angle,rate\}=rate$"
+
+# --sim-truth-out writes the in-process gimbal's truth through gimbal-sim
+# --truth-out's code path: the same bytes for the same (default) gimbal, a file
+# imucal-fit reads as a calibration.
+"$ctl" -d sim --sim-truth-out "$tmp/ctl_truth.json" status >/dev/null 2>"$tmp/st_truth.err"
+check "status with --sim-truth-out exits 0" 0 $?
+"$bin/gimbal-sim" --truth-out "$tmp/sim_truth.json" --duration-s 0.01 -q >/dev/null 2>&1
+check "gimbal-sim --truth-out exits 0" 0 $?
+cmp -s "$tmp/ctl_truth.json" "$tmp/sim_truth.json"
+check "--sim-truth-out writes what gimbal-sim --truth-out writes" 0 $?
+"$bin/imucal-fit" export "$tmp/ctl_truth.json" --to csv -o - -q >/dev/null 2>"$tmp/export_truth.err"
+check "imucal-fit reads the --sim-truth-out file" 0 $?
+"$ctl" -d /dev/ttyUSB-none --sim-truth-out "$tmp/x.json" status >/dev/null 2>"$tmp/truth_nosim.err"
+check "--sim-truth-out without -d sim is refused" 1 $?
+expect_text "--sim-truth-out without -d sim says what it needs" "$tmp/truth_nosim.err" \
+  "^gimbal-ctl: --sim-truth-out needs --device sim \(gimbal-sim --truth-out writes the truth of a PTY gimbal\)$"
+
 "$ctl" --bogus >/dev/null 2>&1
 check "unknown flag is a usage error" 2 $?
 "$ctl" status >/dev/null 2>"$tmp/nodev.err"

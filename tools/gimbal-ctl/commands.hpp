@@ -44,6 +44,7 @@ struct Globals {
   double link_lost_ms = 100.0;
   std::string sim_config;    // --sim-config for `sim`
   std::string sim_faults;    // --sim-faults SPEC for `sim` (gimbal/fault_injection.hpp)
+  std::string sim_truth_out;  // --sim-truth-out FILE: the `sim` gimbal's truth, as gimbal-sim --truth-out
   bool reconnect = false;    // --reconnect: after a lost link or a device fault, reconnect and record on
   double reconnect_timeout_s = 10.0;
   int max_reconnects = 10;

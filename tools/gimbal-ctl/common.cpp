@@ -15,6 +15,7 @@
 #include <gimbal/fault_injection.hpp>
 #include <gimbal/memory_pipe.hpp>
 #include <gimbal/zero_store.hpp>
+#include <imucal/calibration.hpp>
 
 #include "cli.hpp"
 #include "commands.hpp"
@@ -234,6 +235,10 @@ std::optional<Connection> open_connection(const Globals& g, const Settings& s, b
     error("--sim-faults needs --device sim (gimbal-sim --faults plays them on a PTY)");
     return std::nullopt;
   }
+  if (!g.sim_truth_out.empty() && uri->kind != DeviceKind::sim) {
+    error("--sim-truth-out needs --device sim (gimbal-sim --truth-out writes the truth of a PTY gimbal)");
+    return std::nullopt;
+  }
   std::unique_ptr<gimbal::ByteStream> stream;
   switch (uri->kind) {
     case DeviceKind::serial:
@@ -281,6 +286,12 @@ std::optional<Connection> open_connection(const Globals& g, const Settings& s, b
       c.sim_ = std::make_unique<Connection::Sim>();
       c.sim_->gimbal = std::make_unique<gimbal::VirtualGimbal>(vo);
       c.sim_->gimbal->schedule_faults(plan);
+      // gimbal-sim --truth-out's code path: the same truth, the same writer and format.
+      if (!g.sim_truth_out.empty())
+        if (auto w = imucal::write_calibration(g.sim_truth_out, c.sim_->gimbal->truth()); !w) {
+          error(w.error().what());
+          return std::nullopt;
+        }
       std::unique_ptr<gimbal::ByteStream> device = std::move(pipe.device);
       if (!plan.link_faults().empty()) {
         Connection::Sim* sim = c.sim_.get();

@@ -38,6 +38,10 @@ int main(int argc, char** argv) {
                  "faults the in-process virtual gimbal plays (--device sim), e.g. \"flip@2:3,unplug@4:1.5,reset@8\" "
                  "(docs/gimbal-ctl.md)")
       ->type_name("SPEC");
+  app.add_option("--sim-truth-out", g.sim_truth_out,
+                 "write the true sensor parameters of the in-process virtual gimbal (--device sim) here at "
+                 "connect: the calibration JSON of gimbal-sim --truth-out, for imucal-fit --truth")
+      ->type_name("FILE");
   app.add_flag("--reconnect", g.reconnect,
                "after a lost link or a device fault: stop, reconnect, and go on recording into the same log (a "
                "`# gap:` line marks the gap)");
@@ -59,6 +63,7 @@ int main(int argc, char** argv) {
              "\nExamples:\n"
              "  gimbal-ctl list\n"
              "  gimbal-ctl --device sim status\n"
+             "  gimbal-ctl -d sim --sim-truth-out truth.json run examples/profiles/calibration.txt --log run.csv\n"
              "  gimbal-ctl -d serial:/dev/ttyUSB0@1000000 run examples/profiles/calibration.txt --log run.csv\n"
              "  gimbal-ctl -d ftdi:A50285BI monitor\n"
              "  gimbal-ctl -d /dev/ttyUSB0@1000000 stop\n");

@@ -14,8 +14,12 @@ Command add_manual_command(CLI::App& parent, Globals& g) {
   static double value = 0;
   static std::optional<double> time_s;
   static RecordFlags rec;
-  app->add_option("--servo", servo, "x (outer), y (inner) or both")->check(CLI::IsMember({"x", "y", "both"}));
-  app->add_option("--mode", mode, "angle [deg] or rate [deg/s]")->check(CLI::IsMember({"angle", "rate"}));
+  app->add_option("--servo", servo, "x (outer), y (inner) or both")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"x", "y", "both"}));
+  app->add_option("--mode", mode, "angle [deg] or rate [deg/s]")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"angle", "rate"}));
   app->add_option("--value", value, "the reference: deg (angle) or deg/s (rate)")->required();
   app->add_option("--time", time_s, "stop after this many seconds (default: until Ctrl-C)")->check(CLI::PositiveNumber);
   add_record_flags(*app, rec);
