@@ -152,6 +152,27 @@ TEST(Session, ConvertsFullTelemetryToPairedSamplesInSi) {
   EXPECT_EQ(h.gateway->config_counter, 1);
 }
 
+TEST(Session, RatesCountABacklogAtTheGatewaysSampleRate) {
+  // gimbal-ctl status right after connecting read 359 servo ticks/s from a 250 Hz
+  // gateway: telemetry that waited in the link was read at once, inside the last
+  // second of arrival that the rates count.
+  Rig rig;
+  auto s = Session::connect(std::move(rig.pipe.host));
+  ASSERT_TRUE(s);
+  Session& session = **s;
+  const std::int64_t t0 = rig.clock.now_ns();
+  rig.clock.sleep_until(t0 + 1500 * kMs);  // the gateway streams, nobody reads: a backlog
+  session.wait_until(t0 + 2550 * kMs);     // drained at once, then 1.05 s as it comes
+  const LinkHealth h = session.health();
+  ASSERT_TRUE(h.up) << h.down_reason;
+  // Counted over the PC's last second this read 592/s (the backlog but its first
+  // 4 KiB read, plus the live ticks). Over the gateway time the counted ticks span:
+  // 250/s up to one tick at either end of a >= 1 s window, +-2/s.
+  EXPECT_NEAR(h.samples_per_s, 250, 2);
+  EXPECT_NEAR(h.imu_samples_per_s, 250, 2);
+  EXPECT_NEAR(h.frames_per_s, 751, 15);  // 3 x 250 + status at 1 Hz, as above
+}
+
 TEST(Session, CountsDroppedFrames) {
   Rig rig(FakeGatewayScript{.skip_every_nth_x = 10});
   auto s = Session::connect(std::move(rig.pipe.host));

@@ -73,9 +73,12 @@ struct DeviceFault {
 struct LinkHealth {
   bool up = false;                   // telemetry within link_lost_ms and the stream alive
   std::string down_reason;           // why not, when !up
-  double frames_per_s = 0.0;         // good frames over the last second
-  double samples_per_s = 0.0;        // assembled servo ticks over the last second
-  double imu_samples_per_s = 0.0;    // distinct IMU samples over the last second
+  // Counted over the last second of arrival and divided by the gateway-clock time
+  // those samples span (the host's time only while no samples arrive), so a backlog
+  // read at once after connecting does not inflate them.
+  double frames_per_s = 0.0;         // good frames
+  double samples_per_s = 0.0;        // assembled servo ticks
+  double imu_samples_per_s = 0.0;    // distinct IMU samples
   double since_telemetry_s = 0.0;    // host time since the last telemetry frame
   DecoderStats decoder;              // good, corrupt, dropped (seq gaps), …
   AssemblerStats assembler;

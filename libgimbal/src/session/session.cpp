@@ -4,6 +4,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <deque>
+#include <limits>
 #include <mutex>
 #include <stdexcept>
 #include <thread>
@@ -36,9 +37,13 @@ std::optional<std::string> SessionOptions::validate() const {
 }
 
 struct Session::Impl {
+  // Counts at a host time, with the gateway time of the newest sample counted: the
+  // rates divide by the gateway's span, so a backlog drained at once (right after
+  // connecting) counts at the rate it was sampled, not at the rate it was read.
   struct Snapshot {
     std::int64_t t_ns;
     std::uint64_t good, samples, imu;
+    double t_gateway_s;  // NaN before the first sample
   };
 
   Impl(std::unique_ptr<ByteStream> s, const SessionOptions& opts)
@@ -88,6 +93,7 @@ struct Session::Impl {
   std::string lost_reason;
   std::deque<Snapshot> snapshots;
   std::vector<TelemetrySample> scratch;
+  double last_sample_t_s = std::numeric_limits<double>::quiet_NaN();  // gateway clock
 
   std::thread rx;
   std::atomic<bool> stop{false};
@@ -197,13 +203,15 @@ struct Session::Impl {
   std::size_t collect(std::int64_t now_ns) {
     scratch.clear();
     const std::size_t n = assembler.take(scratch);
+    if (!scratch.empty()) last_sample_t_s = scratch.back().t_device_s;
     for (auto& s : scratch) queue.push_back(std::move(s));
     while (queue.size() > o.max_queued_samples) {
       queue.pop_front();
       ++discarded;
     }
     if (snapshots.empty() || now_ns - snapshots.back().t_ns >= kSnapshotEveryNs) {
-      snapshots.push_back({now_ns, decoder.stats().good, assembler.stats().samples, assembler.stats().imu_samples});
+      snapshots.push_back({now_ns, decoder.stats().good, assembler.stats().samples, assembler.stats().imu_samples,
+                           last_sample_t_s});
       while (snapshots.size() > 2 && now_ns - snapshots[1].t_ns >= kRateWindowNs) snapshots.pop_front();
     }
     return n;
@@ -479,7 +487,10 @@ LinkHealth Session::health() const {
   if (s.snapshots.size() >= 2) {
     const auto& a = s.snapshots.front();
     const auto& b = s.snapshots.back();
-    const double dt = static_cast<double>(b.t_ns - a.t_ns) * 1e-9;
+    // The gateway's sample clock once samples flow; the host's only for a link that
+    // carries no samples (status frames alone), where no backlog of samples can be.
+    const double dt_gateway = b.t_gateway_s - a.t_gateway_s;  // NaN without samples
+    const double dt = dt_gateway > 0 ? dt_gateway : static_cast<double>(b.t_ns - a.t_ns) * 1e-9;
     if (dt > 0) {
       h.frames_per_s = static_cast<double>(b.good - a.good) / dt;
       h.samples_per_s = static_cast<double>(b.samples - a.samples) / dt;
