@@ -31,6 +31,22 @@ expect_text "magnetometer fitted in the same run" "$tmp/out.txt" "^magnetometer:
 grep -q '"format": "imucal-calibration/1"' "$tmp/cal.json"
 check "calibration JSON written with its format tag" 0 $?
 
+# The magnetometer was fitted normalised (no --field-ut) and the truth is in uT: it is
+# not compared (said once), rather than a ~1e6 ppm "scale error" that is the field.
+[[ $(awk '/errors against truth/{on=1; next} on && $1 == "comp" && NF >= 5' "$tmp/out.txt" | wc -l) -eq 0 ]]
+check "normalised magnetometer: no comparison row" 0 $?
+[[ $(grep -cxF "comp: not compared: the estimate is in normalised, the truth in uT (fit with --field-ut, the truth's field strength)" "$tmp/out.txt") -eq 1 ]]
+check "normalised magnetometer: said once, with what to give" 0 $?
+# With the synthetic field's strength, |(20, 0, -44)| uT = 48.332 uT, comp is compared:
+# its scale error under the same 1000 ppm bound as the other sensors.
+"$bin/imucal-fit" "$tmp/run.csv" --truth "$tmp/truth.json" --field-ut 48.332 -q >"$tmp/out_ut.txt" 2>/dev/null
+check "fit with --field-ut succeeds" 0 $?
+comp=$(awk '/errors against truth/{on=1; next} on && $1 == "comp" {print $2}' "$tmp/out_ut.txt")
+awk -v w="${comp:-nan}" 'BEGIN{exit !(w > 0 && w < 1000)}'
+check "comp scale error with --field-ut ${comp:-missing} ppm < 1000 ppm" 0 $?
+"$bin/imucal-fit" fit --help >"$tmp/fit_help.txt" 2>&1
+expect_text "--sensors help names the magnetometer default" "$tmp/fit_help.txt" "the magnetometer comp, normalised"
+
 # Accuracy through the tool, not only the library: every scale error under 1000 ppm.
 worst=$(awk '/errors against truth/{on=1; next} on && NF>=5 && $1 ~ /^(acc|gyr)/ {if ($2>m) m=$2} END{print m+0}' "$tmp/out.txt")
 awk -v w="$worst" 'BEGIN{exit !(w > 0 && w < 1000)}'
@@ -40,6 +56,18 @@ check "worst scale error ${worst} ppm < 1000 ppm" 0 $?
 check "-o - writes JSON to stdout" 0 $?
 [[ $(grep -c '"format"' "$tmp/stdout.json") -eq 1 && ! -s "$tmp/quiet.err" ]]
 check "-q keeps stderr empty, JSON printed once" 0 $?
+
+# Options before the log start the default fit too.
+"$bin/imucal-fit" -o "$tmp/cal_first.json" -q "$tmp/run.csv" >/dev/null 2>"$tmp/first.err"
+check "options before the log: the fit runs" 0 $?
+cmp -s "$tmp/cal.json" "$tmp/cal_first.json"
+check "options before the log: the same calibration as after it" 0 $?
+
+# A folder that does not exist is found before the fit: one line, no fit ran.
+"$bin/imucal-fit" "$tmp/run.csv" -o "$tmp/no/such/cal.json" >/dev/null 2>"$tmp/nofolder.err"
+check "-o into a missing folder fails" 1 $?
+[[ $(cat "$tmp/nofolder.err") == "imucal-fit: $tmp/no/such/cal.json: the folder $tmp/no/such does not exist" ]]
+check "-o into a missing folder: the only line names the folder, before the fit" 0 $?
 
 "$bin/imucal-fit" --bogus-flag "$tmp/run.csv" >/dev/null 2>&1
 check "unknown flag is a usage error" 2 $?
