@@ -35,8 +35,14 @@ int main(int argc, char** argv) {
     log = std::move(run.log);
   }
 
-  const int gyr1 = imucal::ImuCorrector::slot("gyr1");
-  const int acc1 = imucal::ImuCorrector::slot("acc1");
+  // Look the names up once; a misspelt name is an error here, not NaN in the loop.
+  const auto gyr1_slot = imucal::ImuCorrector::slot("gyr1");
+  const auto acc1_slot = imucal::ImuCorrector::slot("acc1");
+  if (!gyr1_slot || !acc1_slot) {
+    std::fprintf(stderr, "%s\n", (!gyr1_slot ? gyr1_slot : acc1_slot).error().what().c_str());
+    return 1;
+  }
+  const int gyr1 = *gyr1_slot, acc1 = *acc1_slot;
   if (!corrector.has(gyr1) || !log.has_sensor("gyr1")) {
     std::fprintf(stderr, "the calibration or the log has no gyr1\n");
     return 1;
@@ -56,14 +62,16 @@ int main(int argc, char** argv) {
     sum_norm += std::sqrt(omega_rad_s[0] * omega_rad_s[0] + omega_rad_s[1] * omega_rad_s[1] +
                           omega_rad_s[2] * omega_rad_s[2]);
     ++n;
-    if (r < 3) fmt::print("row {}: gyr1 = ({:+.4f}, {:+.4f}, {:+.4f}) rad/s\n", r, omega_rad_s[0], omega_rad_s[1], omega_rad_s[2]);
+    if (r < 3)
+      fmt::print("row {}: gyr1 = ({:+.4f}, {:+.4f}, {:+.4f}) {}\n", r, omega_rad_s[0], omega_rad_s[1], omega_rad_s[2],
+                 corrector.unit(gyr1));
   }
   fmt::print("{} gyr1 samples, mean |omega| {:.3f} deg/s; gyr1 tau {:+.2f} ms\n", n,
              n ? sum_norm / n * imucal::kRadToDeg : 0.0, corrector.time_offset_s(gyr1) * 1e3);
   if (corrector.has(acc1) && log.has_sensor("acc1")) {
     const Eigen::Vector3d f = corrector.apply(acc1, Eigen::Vector3d(log.at("acc1_x")[0], log.at("acc1_y")[0],
                                                                      log.at("acc1_z")[0]));
-    fmt::print("acc1 row 0: |f| = {:.4f} m/s^2\n", f.norm());
+    fmt::print("acc1 row 0: |f| = {:.4f} {}\n", f.norm(), corrector.unit(acc1));
   }
   return 0;
 }

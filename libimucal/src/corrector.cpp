@@ -1,18 +1,22 @@
 #include <imucal/corrector.hpp>
 #include <imucal/sensor_terms.hpp>
 
+#include <cassert>
 #include <stdexcept>
+#include <string>
 
 namespace imucal {
 
 ImuCorrector::ImuCorrector(const Calibration& c) {
   for (const auto& [name, s] : c.sensors) {
-    const int i = slot(name);
-    if (i < 0) continue;
+    const auto found = slot(name);
+    if (!found) continue;
+    const int i = *found;
     M_[i] = s.map.M;
     b_[i] = s.map.b;
     tau_[i] = s.time_offset_s;
     present_[i] = true;
+    unit_[i] = s.unit.empty() ? std::string(si_unit(s.kind)) : s.unit;
     G_[i].setZero();
     temp_degree_[i] = 0;
     auto t = sensor_terms(s, "sensors." + name);
@@ -38,11 +42,15 @@ Result<ImuCorrector> ImuCorrector::load(const std::filesystem::path& path) {
   return ImuCorrector(*c);
 }
 
-int ImuCorrector::slot(std::string_view sensor) noexcept {
+Result<int> ImuCorrector::slot(std::string_view sensor) {
   const auto all = known_sensors();
-  for (std::size_t i = 0; i < all.size() && i < static_cast<std::size_t>(kSlots); ++i)
+  assert(all.size() <= static_cast<std::size_t>(kSlots));
+  std::string known;
+  for (std::size_t i = 0; i < all.size(); ++i) {
     if (all[i].name == sensor) return static_cast<int>(i);
-  return -1;
+    known += (i ? ", " : "") + std::string(all[i].name);
+  }
+  return fail(Errc::invalid_data, "unknown sensor \"" + std::string(sensor) + "\" (known: " + known + ")");
 }
 
 }  // namespace imucal

@@ -298,7 +298,7 @@ TEST(SensorTerms, JsonCorrectorAndRangeWarning) {
   EXPECT_DOUBLE_EQ(bt->temperature->max_c, 36.0);
 
   const ImuCorrector corr(*back);
-  const int s = ImuCorrector::slot("gyr1");
+  const int s = ImuCorrector::slot("gyr1").value();
   ASSERT_TRUE(corr.has_temperature_model(s) && corr.has_g_sensitivity(s));
   const Eigen::Vector3d raw(1000, -2000, 300), f(0.5, -9.7, 1.0);
   const Eigen::Vector3d expect = tm.at(g.map, 31.0).apply(raw) + *t.g_sensitivity * f;

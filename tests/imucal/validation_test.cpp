@@ -5,6 +5,7 @@
 
 #include <imucal/corrector.hpp>
 #include <imucal/fit.hpp>
+#include <imucal/sensors.hpp>
 #include <imucal/synthetic.hpp>
 #include <imucal/validation.hpp>
 
@@ -81,17 +82,56 @@ TEST(ImuCorrector, AppliesTheCanonicalMapPerSample) {
   c.sensors["gyr2"] = s;
   c.sensors["other"] = s;
   const ImuCorrector corr(c);
-  const int g2 = ImuCorrector::slot("gyr2");
-  ASSERT_GE(g2, 0);
+  const auto g2_slot = ImuCorrector::slot("gyr2");
+  ASSERT_TRUE(g2_slot) << g2_slot.error().what();
+  const int g2 = *g2_slot;
   EXPECT_TRUE(corr.has(g2));
-  EXPECT_FALSE(corr.has(ImuCorrector::slot("gyr1")));
-  EXPECT_EQ(ImuCorrector::slot("other"), -1);
+  EXPECT_FALSE(corr.has(*ImuCorrector::slot("gyr1")));
+  EXPECT_FALSE(ImuCorrector::slot("other"));
   const std::int16_t raw[3] = {100, -200, 300};
   double out[3];
   corr.apply(g2, raw, out);
   EXPECT_DOUBLE_EQ(out[0], 1e-3 * 100 + 2e-5 * -200 + 0.1);
   EXPECT_DOUBLE_EQ(out[2], 1e-3 * 300 + 0.3);
   EXPECT_EQ(corr.time_offset_s(g2), 0.004);
-  EXPECT_TRUE(std::isnan(corr.apply(ImuCorrector::slot("acc1"), Eigen::Vector3d::Ones())[0]));
+  EXPECT_TRUE(std::isnan(corr.apply(*ImuCorrector::slot("acc1"), Eigen::Vector3d::Ones())[0]));
   EXPECT_FALSE(ImuCorrector::load("/nonexistent/cal.json"));
+}
+
+TEST(ImuCorrector, UnknownSensorNameIsAnErrorListingTheKnownOnes) {
+  const auto s = ImuCorrector::slot("gyro1");
+  ASSERT_FALSE(s);
+  EXPECT_EQ(s.error().code, Errc::invalid_data);
+  EXPECT_EQ(s.error().message, "unknown sensor \"gyro1\" (known: acc1, acc2, gyr1, gyr2, comp)");
+  EXPECT_FALSE(ImuCorrector::slot(""));
+  // Every known sensor has its own slot, its index in known_sensors().
+  for (std::size_t i = 0; i < known_sensors().size(); ++i) {
+    const auto k = ImuCorrector::slot(known_sensors()[i].name);
+    ASSERT_TRUE(k) << k.error().what();
+    EXPECT_EQ(*k, static_cast<int>(i));
+  }
+}
+
+TEST(ImuCorrector, UnitIsTheCalibrationsPerSensor) {
+  Calibration c;
+  SensorCalibration g;
+  g.kind = SensorKind::gyro;
+  g.unit = "rad/s";
+  g.map.M = Eigen::Matrix3d::Identity();
+  c.sensors["gyr1"] = g;
+  SensorCalibration m = g;  // a magnetometer fitted to unit field: not µT
+  m.kind = SensorKind::mag;
+  m.unit = "normalised";
+  c.sensors["comp"] = m;
+  SensorCalibration a = g;  // built in code without a unit: the kind's SI unit
+  a.kind = SensorKind::accel;
+  a.unit.clear();
+  c.sensors["acc2"] = a;
+  const ImuCorrector corr(c);
+  EXPECT_EQ(corr.unit(*ImuCorrector::slot("gyr1")), "rad/s");
+  EXPECT_EQ(corr.unit(*ImuCorrector::slot("comp")), "normalised");
+  EXPECT_EQ(corr.unit(*ImuCorrector::slot("acc2")), "m/s^2");
+  EXPECT_EQ(corr.unit(*ImuCorrector::slot("acc1")), "");  // known, not in the calibration
+  EXPECT_EQ(corr.unit(-1), "");
+  EXPECT_EQ(corr.unit(ImuCorrector::kSlots), "");
 }

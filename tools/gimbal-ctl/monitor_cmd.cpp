@@ -22,7 +22,6 @@
 #include <fmt/format.h>
 #include <gimbal/live_feed.hpp>
 #include <imucal/corrector.hpp>
-#include <imucal/sensors.hpp>
 
 #include "cli.hpp"
 #include "commands.hpp"
@@ -143,13 +142,11 @@ std::string imu_block(const gimbal::ImuSampleSi& m, const imucal::ImuCorrector* 
                               cal ? "       calibrated (SI, frame S):    x          y          z     |v|" : "");
   for (const Row& r : rows) {
     s += fmt::format("  {} {}      {}", r.name, r.chip, vec(*r.raw));
-    const int slot = imucal::ImuCorrector::slot(r.name);
-    if (cal && cal->has(slot)) {
+    const auto slot = imucal::ImuCorrector::slot(r.name);  // the rows name known sensors
+    if (cal && slot && cal->has(*slot)) {
       const Eigen::Vector3d raw((*r.raw)[0], (*r.raw)[1], (*r.raw)[2]);
-      const Eigen::Vector3d v = cal->apply(slot, raw);
-      const auto* info = imucal::find_sensor(r.name);
-      s += fmt::format("      {:>10.4f} {:>10.4f} {:>10.4f} {:>9.4f} {}", v[0], v[1], v[2], v.norm(),
-                       info ? imucal::si_unit(info->kind) : "");
+      const Eigen::Vector3d v = cal->apply(*slot, raw);
+      s += fmt::format("      {:>10.4f} {:>10.4f} {:>10.4f} {:>9.4f} {}", v[0], v[1], v[2], v.norm(), cal->unit(*slot));
     }
     s += "\x1b[K\n";
   }

@@ -3,11 +3,13 @@
 // correct each raw sample with no allocation, no lookup by name and no exceptions.
 //
 //   auto corr = imucal::ImuCorrector::load("cal.json");      // once
-//   const int gyr1 = imucal::ImuCorrector::slot("gyr1");      // once
-//   Eigen::Vector3d w = corr->apply(gyr1, raw_counts);        // per sample: M·raw + b
+//   auto gyr1 = imucal::ImuCorrector::slot("gyr1");           // once; an error if unknown
+//   Eigen::Vector3d w = corr->apply(*gyr1, raw_counts);       // per sample: M·raw + b
 //
-// Output is in the inner frame S, SI units (rad/s, m/s², µT). Value type, cheap to
-// copy; const member functions are safe to call from several threads at once.
+// Output is in the inner frame S, in the unit the calibration states for the sensor,
+// unit(slot): "rad/s", "m/s^2", "uT", or "normalised" for a magnetometer fitted to
+// unit field. Value type, cheap to copy; const member functions are safe to call
+// from several threads at once.
 //
 // Optional terms (sensor_terms.hpp): apply(slot, raw, temperature_c, f) evaluates
 // M(T)·raw + b(T) (+ G·f for a gyro with a g-sensitivity; f the specific force at
@@ -19,6 +21,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <limits>
+#include <string>
 #include <string_view>
 
 #include <imucal/calibration.hpp>
@@ -39,11 +42,17 @@ class ImuCorrector {
   // read_calibration() + the constructor.
   IMUCAL_EXPORT static Result<ImuCorrector> load(const std::filesystem::path& path);
 
-  // Index of a sensor name in known_sensors(), -1 when unknown.
-  IMUCAL_EXPORT static int slot(std::string_view sensor) noexcept;
+  // Index of a sensor name in known_sensors(). A name that is not there is an
+  // Errc::invalid_data error whose message lists the known names.
+  IMUCAL_EXPORT static Result<int> slot(std::string_view sensor);
+  // Whether the calibration has the sensor of `slot` (false for any index outside 0..kSlots-1).
   bool has(int slot) const noexcept { return slot >= 0 && slot < kSlots && present_[slot]; }
+  // Unit of apply()'s output for `slot`: the calibration's "unit" for the sensor
+  // (its kind's SI unit when the Calibration left it empty); "" when !has(slot).
+  std::string_view unit(int slot) const noexcept { return has(slot) ? std::string_view(unit_[slot]) : std::string_view(); }
 
-  // Calibrated value M·raw + b; all NaN when the calibration has no such sensor.
+  // Calibrated value M·raw + b; all NaN when !has(slot) (a known sensor the
+  // calibration lacks).
   Eigen::Vector3d apply(int slot, const Eigen::Vector3d& raw) const noexcept {
     if (!has(slot)) return Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
     return M_[slot] * raw + b_[slot];
@@ -82,6 +91,7 @@ class ImuCorrector {
   std::array<Eigen::Vector3d, kSlots> b_{};
   std::array<double, kSlots> tau_{};
   std::array<bool, kSlots> present_{};
+  std::array<std::string, kSlots> unit_{};
   std::array<Eigen::Matrix3d, kSlots> G_{};
   std::array<int, kSlots> temp_degree_{};
   std::array<double, kSlots> temp_ref_c_{}, temp_min_c_{}, temp_max_c_{};
