@@ -5,6 +5,8 @@
 
 #include <imucal/sensors.hpp>
 
+#include "io/number_text.hpp"
+
 namespace imucal {
 
 namespace {
@@ -35,6 +37,36 @@ void check_column_name(std::string_view name) {
 }  // namespace
 
 std::span<const std::string_view> standard_columns() noexcept { return kStandardColumns; }
+
+std::optional<int> log_column_decimals(std::string_view column) noexcept {
+  struct Resolution {
+    std::string_view column;
+    int decimals;
+  };
+  // The units of the gateway protocol (libgimbal's units.hpp) and of the encoder.
+  static constexpr Resolution kResolutions[] = {
+      {"t", 6},                                          // µs
+      {"x_angle_meas", 9}, {"y_angle_meas", 9},          // 360/4096 = 0.087890625°: 9 decimals
+      {"x_angle_ref", 9},  {"y_angle_ref", 9},
+      {"x_w_ref", 3},      {"y_w_ref", 3},               // mdeg/s
+      {"x_w_meas", 3},     {"y_w_meas", 3},
+      {"x_current", 3},    {"y_current", 3},             // mA
+      {"x_pwm", 3},        {"y_pwm", 3},                 // permille
+      {"temp_l3g4200d", 2}, {"temp_mpu6050", 2},         // 0.01 °C
+      {"abs_p_temp", 2},   {"diff_p_temp", 2},
+      {"abs_p", 2},        {"diff_p", 2},                // cPa
+  };
+  for (const auto& r : kResolutions)
+    if (r.column == column) return r.decimals;
+  return std::nullopt;
+}
+
+double round_for_log(std::string_view column, double value) noexcept {
+  const auto d = log_column_decimals(column);
+  double r = value;
+  if (d) detail::round_to_decimals(value, *d, r);
+  return r;
+}
 
 const RunLog::Column* RunLog::find(std::string_view name) const noexcept {
   for (std::size_t i = 0; i < names_.size(); ++i)

@@ -9,7 +9,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   imucal::ReadLogReport report;
   auto log = imucal::parse_run_log(text, "fuzz.csv", {}, &report);
   if (log) {
-    // What was read must survive the exact writer and read back to the same shape.
+    // What was read must survive the writer (values at their columns' resolution) and read
+    // back to the same shape.
     imucal::ReadLogOptions raw;
     raw.unwrap_angles = false;
     auto again = imucal::parse_run_log(imucal::format_run_log(*log), "again.csv", raw);

@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include <gimbal/recorder.hpp>
 #include <imucal/run_log.hpp>
@@ -129,6 +131,58 @@ TEST(Recorder, SubtractsTheZeroAndSaysSo) {
   EXPECT_NEAR(log->at("y_angle_meas")[0], 0.1, 1e-9);
   EXPECT_NEAR(log->at("y_angle_ref")[0], 0.0, 1e-9);
   EXPECT_NE(log->meta("note").find("zero"), std::string::npos);
+}
+
+// The recorder's arithmetic leaves binary-float noise (t_device - t0 = 0.04000000000000625,
+// lsb/340 + 36.53, a reading minus its own zero as 359.9999999999999): the text holds
+// each value at its column's resolution, and a reading at its zero is 0, not 360.
+TEST(Recorder, WritesEachValueAtItsResolution) {
+  TempDir dir;
+  RecorderOptions o;
+  o.csv_path = dir.path / "run.csv";
+  TelemetrySample s = sample(10);
+  s.imu.temp_mpu6050_c = mpu6050_temp_c(-2000);  // 30.647647… °C
+  // A zero a few ulps above the reading (as the zero file's degrees read back): the
+  // difference, −2e-15 rad = −1.1e-13°, wraps to 359.9999999999999.
+  o.zero = {0.0, s.y.angle_meas_rad + 2e-15};
+  auto rec = Recorder::open(o);
+  ASSERT_TRUE(rec);
+  ASSERT_TRUE((*rec)->add(sample(0)));
+  ASSERT_TRUE((*rec)->add(s));
+  ASSERT_TRUE((*rec)->close());
+  std::ifstream in(o.csv_path);
+  std::string line, header, row;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (header.empty())
+      header = line;
+    else
+      row = line;  // the last data row: sample(10)
+  }
+  auto fields = [](const std::string& text) {
+    std::vector<std::string> out(1);
+    for (char c : text) {
+      if (c == ',')
+        out.emplace_back();
+      else
+        out.back().push_back(c);
+    }
+    return out;
+  };
+  const auto names = fields(header), values = fields(row);
+  ASSERT_EQ(names.size(), values.size());
+  auto at = [&](std::string_view name) {
+    for (std::size_t i = 0; i < names.size(); ++i)
+      if (names[i] == name) return values[i];
+    return std::string("(no column)");
+  };
+  EXPECT_EQ(at("t"), "0.04");
+  EXPECT_EQ(at("x_w_ref"), "90");
+  EXPECT_EQ(at("x_angle_meas"), "353.6");
+  EXPECT_EQ(at("y_angle_meas"), "0");
+  EXPECT_EQ(at("temp_mpu6050"), "30.65");
+  EXPECT_EQ(at("temp_l3g4200d"), "31");
+  EXPECT_EQ(at("acc1_z"), "16384");
 }
 
 TEST(Recorder, FlushesAtLeastOncePerSecondOfData) {

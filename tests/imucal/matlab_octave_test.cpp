@@ -33,7 +33,7 @@ std::string run_capture(const std::string& command) {
 
 // One minute at 250 Hz with every standard column except diff_p: raw counts as
 // integers, servo values with the recorder's few decimals, and abs_p_temp at full
-// double precision to check the text is exact.
+// double precision to check it is written at its 0.01 °C.
 RunLog minute_log() {
   constexpr std::size_t kRows = 60 * 250;
   std::mt19937_64 rng(11);
@@ -100,11 +100,12 @@ TEST(WriteMatlab, LoadsInOctaveWithTheNamedArrays) {
   EXPECT_EQ(got["diff_p_nan"], "1");
   EXPECT_EQ(got["x_w_meas_nan"], "1");
   EXPECT_EQ(got["leftover"], "0");
-  // %.17g and the shortest round-trip text both identify the double exactly.
-  EXPECT_EQ(std::stod(got["t_end"]), log.at("t").back());
+  // %.17g and the writer's text both identify the double exactly: the value itself,
+  // or for a column with a resolution the value rounded to it (29.4418 → 29.44 °C).
+  EXPECT_EQ(std::stod(got["t_end"]), round_for_log("t", log.at("t").back()));
   EXPECT_EQ(std::stod(got["gyr1_y_100"]), log.at("gyr1_y")[99]);
   EXPECT_EQ(std::stod(got["acc2_z_7"]), log.at("acc2_z")[6]);
-  EXPECT_EQ(std::stod(got["p_temp_9"]), log.at("abs_p_temp")[8]);
+  EXPECT_EQ(std::stod(got["p_temp_9"]), round_for_log("abs_p_temp", log.at("abs_p_temp")[8]));
   std::filesystem::remove_all(dir);
 }
 

@@ -390,6 +390,58 @@ TEST(FormatRunLog, WritesFormatFirstStandardOrderShortestNumbers) {
             "0.004,12,,0.1\n");
 }
 
+// Binary-float noise of the recorder's arithmetic (t_device - t0, lsb/340 + 36.53,
+// ticks·2π/4096·180/π) is not written: each column at its resolution.
+TEST(FormatRunLog, WritesEachColumnAtItsResolution) {
+  RunLog log;
+  log.set("t", {0.0040000000000000036, 1.0000104999, 2.5e-7});
+  log.set("temp_mpu6050", {25.330000000000002, 30.647647058823528, -0.004});
+  log.set("x_angle_meas", {123.48632812500001, 347.763671875, 41.099999999999994});
+  log.set("x_w_meas", {10.123456, -0.0004, 90.00000000000001});
+  log.set("abs_p", {101325, 100000, 99999.994});
+  log.set("gyr1_x", {100000, -3, 12.5});               // counts: kept, integers in full
+  log.set("imu_data_index", {1e6, 1, 2});
+  log.set("custom", {0.30000000000000004, 1e-5, 1e22});  // unknown: bit-exact
+  EXPECT_EQ(format_run_log(log),
+            "# format: gimbal-log/1\n"
+            "t,x_w_meas,x_angle_meas,gyr1_x,imu_data_index,temp_mpu6050,abs_p,custom\n"
+            "0.004,10.123,123.486328125,100000,1000000,25.33,101325,0.30000000000000004\n"
+            "1.00001,0,347.763671875,-3,1,30.65,100000,1e-05\n"
+            "0,90,41.1,12.5,2,0,99999.99,1e+22\n");
+  // What the writer writes is what round_for_log() says a reader gets back.
+  ReadLogOptions raw;
+  raw.unwrap_angles = false;
+  const RunLog back = parse_ok(format_run_log(log), nullptr, raw);
+  for (const auto& name : log.column_names())
+    for (std::size_t r = 0; r < log.rows(); ++r)
+      EXPECT_EQ(std::bit_cast<std::uint64_t>(back.at(name)[r]),
+                std::bit_cast<std::uint64_t>(round_for_log(name, log.at(name)[r])))
+          << name << " row " << r;
+}
+
+TEST(LogColumnDecimals, GivesTheResolutionOfEachStandardColumn) {
+  EXPECT_EQ(log_column_decimals("t"), 6);             // µs
+  EXPECT_EQ(log_column_decimals("y_angle_meas"), 9);  // 360/4096 = 0.087890625
+  EXPECT_EQ(log_column_decimals("x_angle_ref"), 9);
+  EXPECT_EQ(log_column_decimals("y_w_ref"), 3);
+  EXPECT_EQ(log_column_decimals("temp_l3g4200d"), 2);
+  EXPECT_EQ(log_column_decimals("diff_p"), 2);
+  EXPECT_EQ(log_column_decimals("acc2_z"), std::nullopt);
+  EXPECT_EQ(log_column_decimals("x_control_mode"), std::nullopt);
+  EXPECT_EQ(log_column_decimals("custom"), std::nullopt);
+  // Every multiple of the encoder step is exact at 9 decimals, also minus a zero of 12.5°.
+  for (int k = 0; k < 4096; ++k) {
+    const double a = k * (360.0 / 4096);
+    ASSERT_EQ(round_for_log("x_angle_meas", a), a) << k;
+    ASSERT_EQ(round_for_log("x_angle_meas", a + 12.5), a + 12.5) << k;
+  }
+  EXPECT_FALSE(std::signbit(round_for_log("t", -1e-9)));  // no "-0" from rounding…
+  EXPECT_TRUE(std::signbit(round_for_log("t", -0.0)));    // …but a -0 stays: it is at resolution
+  EXPECT_EQ(round_for_log("t", 1e300), 1e300);            // beyond 2^53 µs: nothing to round
+  EXPECT_TRUE(std::isnan(round_for_log("t", kNaN)));
+  EXPECT_EQ(round_for_log("gyr1_x", 0.30000000000000004), 0.30000000000000004);
+}
+
 TEST(FormatRunLog, RowCommentsGoBeforeTheirRows) {
   RunLog log;
   log.set("t", {0, 1, 2});
@@ -608,6 +660,16 @@ TEST(WriteMatlab, RowTextScannedOnceAndSlicedIntoNamedArrays) {
                            "IMU_diff_p_temp", "IMU_abs_p", "IMU_diff_p"})
     EXPECT_THAT(m, HasSubstr(std::string("\n") + name + " = ")) << name;
   EXPECT_THAT(m, HasSubstr("clear gimbal_log_data_ gimbal_log_rows_;\n"));
+}
+
+TEST(WriteMatlab, WritesTheValuesTheCsvWriterWrites) {
+  RunLog log;
+  log.set("t", {0.0040000000000000036});
+  log.set("temp_mpu6050", {25.330000000000002});
+  log.set("imu_data_index", {100000});
+  const auto path = temp_path("resolution.m");
+  ASSERT_TRUE(write_matlab(path, log));
+  EXPECT_THAT(read_file(path), HasSubstr("gimbal_log_text_ = {\n'0.004 100000 25.33 '\n};\n"));
 }
 
 TEST(WriteMatlab, EmptyLogGivesZeroRowArrays) {

@@ -14,6 +14,7 @@
 
 #include <fmt/format.h>
 #include <gimbal/recorder.hpp>
+#include <imucal/run_log.hpp>
 #include <gimbal/version.hpp>
 
 namespace gimbal {
@@ -53,6 +54,9 @@ double wrap_deg(double angle_rad) {
   if (!std::isfinite(angle_rad)) return NAN;
   double d = std::fmod(angle_rad * kRadToDeg, 360.0);
   if (d < 0) d += 360.0;
+  // At the writer's resolution before the last check: a reading a rounding error below
+  // its zero (359.99999999999994) is written 0, not 360, outside [0, 360).
+  d = imucal::round_for_log("x_angle_meas", d);
   if (d >= 360.0) d -= 360.0;
   return d;
 }

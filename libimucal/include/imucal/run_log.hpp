@@ -4,11 +4,13 @@
 //
 // Values are stored as double in the log's own units (deg, deg/s, raw counts, …);
 // an empty CSV field is NaN. Conversion to SI happens where the mathematics reads
-// the log (see reference.hpp), not here, so a read-then-write round trip is exact.
+// the log (see reference.hpp), not here, so a read-then-write round trip is exact
+// for values at their column's resolution (log_column_decimals()).
 
 #include <cstddef>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -155,11 +157,15 @@ IMUCAL_EXPORT Result<RunLog> parse_run_log(std::string_view text, std::string_vi
                                            const ReadLogOptions& options = {},
                                            ReadLogReport* report = nullptr);
 
-// Exact writer: `# format: gimbal-log/1` first, then the other metadata (any
-// `format` entry of `log.metadata` is replaced), the header, and one `\n`-ended line
-// per row, row_comments before their rows; known columns in log-format.md order,
-// then the rest in log order; NaN written as an empty field; numbers as the
-// shortest text that reads back bit-exactly (integers without ".0").
+// Writer: `# format: gimbal-log/1` first, then the other metadata (any `format`
+// entry of `log.metadata` is replaced), the header, and one `\n`-ended line per
+// row, row_comments before their rows; known columns in log-format.md order, then
+// the rest in log order; NaN written as an empty field. A column with a resolution
+// (log_column_decimals()) is written rounded to it, as the shortest fixed-notation
+// text that reads back exactly to the rounded value: t = 0.0040000000000000036 is
+// "0.004", a temperature of 25.330000000000002 "25.33". Other columns (counts,
+// indices, unknown columns) as the shortest text that reads back bit-exactly, an
+// integer in full ("100000", without ".0" or an exponent).
 // ±Inf cannot be written: write_run_log returns Errc::invalid_data, format_run_log
 // throws std::invalid_argument. Metadata keys must be non-empty without blanks or
 // ':'; keys and values must not hold CR/LF (std::invalid_argument otherwise).
@@ -204,6 +210,23 @@ IMUCAL_EXPORT Result<void> write_matlab(const std::filesystem::path& path, const
 
 // The canonical column order of log-format.md.
 IMUCAL_EXPORT std::span<const std::string_view> standard_columns() noexcept;
+
+// The resolution the writers keep of a standard column, in decimal places
+// (log-format.md gives units only; these are the gateway protocol's and the encoder's):
+//   t 6 (µs); x/y_angle_meas and x/y_angle_ref 9, the decimals of the 4096-count
+//   encoder's step 360/4096 = 0.087890625° (so a reading, and a reading minus a zero
+//   offset given to 9 decimals, stays exact; rounding to the step itself would shift
+//   a log recorded with a zero that is not a multiple of it); x/y_w_ref, x/y_w_meas 3
+//   (mdeg/s); x/y_current 3 (mA); x/y_pwm 3 (permille); the four temperatures 2
+//   (0.01 °C); abs_p, diff_p 2 (cPa).
+// nullopt for the integer columns (modes, counts, indices) and for unknown columns:
+// the writers keep their values bit-exactly.
+IMUCAL_EXPORT std::optional<int> log_column_decimals(std::string_view column) noexcept;
+// `value` as the writers write it in `column` (the value a reader gets back): rounded
+// to the column's decimals, +0 for a non-zero value that rounds to zero (±0 stay);
+// unchanged without a resolution, when not finite, or when too large (≥ 2^53 units of
+// the resolution). A value at its column's resolution is kept bit-exactly.
+IMUCAL_EXPORT double round_for_log(std::string_view column, double value) noexcept;
 
 // Unwraps a degree angle sequence in place: a step between consecutive finite
 // samples of more than 180° and less than 360° is a wrap and is removed by one

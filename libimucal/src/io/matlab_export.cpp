@@ -5,6 +5,8 @@
 // line per row (no continuation lines, which Matlab may limit), are converted by
 // one sscanf call and then sliced into the named arrays.
 
+#include <cmath>
+
 #include <imucal/run_log.hpp>
 
 #include "file_io.hpp"
@@ -31,12 +33,14 @@ Result<void> write_matlab(const std::filesystem::path& path, const RunLog& log) 
 
   // Matrix columns: every exported log column that is present, in array order.
   std::vector<const RunLog::Column*> columns;
+  std::vector<int> decimals;  // per matrix column: written at the CSV writer's resolution
   std::string slices;
   auto add_slice = [&](std::string_view array, std::span<const std::string_view> cols) {
     std::vector<std::size_t> index;  // 1-based matrix column, 0 = absent
     for (auto c : cols) {
       if (const auto* data = log.find(c)) {
         columns.push_back(data);
+        decimals.push_back(log_column_decimals(c).value_or(-1));
         index.push_back(columns.size());
       } else {
         index.push_back(0);
@@ -84,7 +88,10 @@ Result<void> write_matlab(const std::filesystem::path& path, const RunLog& log) 
       out.push_back('\'');
       for (std::size_t k = 0; k < columns.size(); ++k) {
         const double v = (*columns[k])[r];
-        if (!detail::append_number(out, v, "NaN")) out += v > 0 ? "Inf" : "-Inf";
+        if (std::isnan(v))
+          out += "NaN";
+        else if (!detail::append_log_number(out, v, decimals[k]))
+          out += v > 0 ? "Inf" : "-Inf";
         out.push_back(' ');  // also after the last: the rows are joined with [c{:}]
       }
       out += "'\n";

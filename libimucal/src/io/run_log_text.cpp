@@ -24,6 +24,13 @@ std::vector<std::size_t> output_order(const std::vector<std::string>& names) {
   return order;
 }
 
+std::vector<int> output_decimals(const std::vector<std::string>& names, const std::vector<std::size_t>& order) {
+  std::vector<int> out;
+  out.reserve(order.size());
+  for (const std::size_t i : order) out.push_back(log_column_decimals(names[i]).value_or(-1));
+  return out;
+}
+
 bool parses_as_number(std::string_view s) {
   if (!s.empty() && s.front() == '+') s.remove_prefix(1);
   double v = 0;

@@ -41,11 +41,16 @@ void append_preamble(std::string& out, const std::vector<std::pair<std::string, 
                      const std::vector<std::string>& names, const std::vector<std::size_t>& order);
 void append_comment(std::string& out, std::string_view key, std::string_view value);
 
-// One data line; `value(i)` gives the value of input column i. Returns the input
-// index of a ±Inf value (out is then left as it was), or nullopt.
+// Per output position (`order`), the decimals its column is written with
+// (log_column_decimals(), -1 for none).
+std::vector<int> output_decimals(const std::vector<std::string>& names, const std::vector<std::size_t>& order);
+
+// One data line; `value(i)` gives the value of input column i, written with
+// append_log_number() at decimals[k] for output position k. Returns the input index
+// of a ±Inf value (out is then left as it was), or nullopt.
 template <class Value>
 std::optional<std::size_t> append_row(std::string& out, const std::vector<std::size_t>& order,
-                                      Value&& value);
+                                      const std::vector<int>& decimals, Value&& value);
 
 // True when the whole of `s` is a number from_chars accepts (used to spot a missing header).
 bool parses_as_number(std::string_view s);
@@ -57,11 +62,11 @@ bool parses_as_number(std::string_view s);
 template <class Value>
 std::optional<std::size_t> imucal::detail::append_row(std::string& out,
                                                       const std::vector<std::size_t>& order,
-                                                      Value&& value) {
+                                                      const std::vector<int>& decimals, Value&& value) {
   const std::size_t start = out.size();
   for (std::size_t k = 0; k < order.size(); ++k) {
     if (k) out.push_back(',');
-    if (!append_number(out, value(order[k]))) {
+    if (!append_log_number(out, value(order[k]), decimals[k])) {
       out.resize(start);
       return order[k];
     }

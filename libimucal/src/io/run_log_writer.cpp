@@ -1,4 +1,4 @@
-// Exact run-log writers: format_run_log/write_run_log for a whole RunLog and the
+// Run-log writers: format_run_log/write_run_log for a whole RunLog and the
 // streaming RunLogWriter. Both go through append_preamble/append_row, so the text
 // is the same byte for byte.
 
@@ -28,6 +28,7 @@ Result<std::string> format_checked(const RunLog& log) {
   const auto& names = log.column_names();
   const auto& data = detail::RunLogAccess::data(log);
   const auto order = detail::output_order(names);
+  const auto decimals = detail::output_decimals(names, order);
   std::string out;
   out.reserve(64 + log.rows() * log.columns() * 10);
   detail::append_preamble(out, log.metadata, names, order);
@@ -49,7 +50,7 @@ Result<std::string> format_checked(const RunLog& log) {
 
   for (std::size_t r = 0; r < log.rows(); ++r) {
     comments_before(r);
-    if (auto bad = detail::append_row(out, order, [&](std::size_t i) { return data[i][r]; }))
+    if (auto bad = detail::append_row(out, order, decimals, [&](std::size_t i) { return data[i][r]; }))
       return fail(Errc::invalid_data, unwritable_message(names[*bad], r, data[*bad][r]));
   }
   comments_before(std::numeric_limits<std::size_t>::max());
@@ -78,6 +79,7 @@ struct RunLogWriter::Impl {
   detail::OutFile file;
   std::vector<std::string> names;
   std::vector<std::size_t> order;
+  std::vector<int> decimals;  // per output position
   std::string buffer;
   std::size_t rows = 0;
 
@@ -111,6 +113,7 @@ Result<void> RunLogWriter::open(const std::filesystem::path& path,
   impl->order = detail::output_order(column_names);
   impl->buffer.reserve(Impl::kBufferBytes + 4096);
   detail::append_preamble(impl->buffer, metadata, column_names, impl->order);  // throws on bad names
+  impl->decimals = detail::output_decimals(column_names, impl->order);
   impl->names = std::move(column_names);
   if (auto r = impl->file.open(path); !r) return r;
   if (auto r = impl->drain(); !r) return r;
@@ -123,7 +126,7 @@ Result<void> RunLogWriter::write_row(std::span<const double> values) {
   if (values.size() != impl_->names.size())
     throw std::invalid_argument("RunLogWriter::write_row: got " + std::to_string(values.size()) +
                                 " values for " + std::to_string(impl_->names.size()) + " columns");
-  if (auto bad = detail::append_row(impl_->buffer, impl_->order,
+  if (auto bad = detail::append_row(impl_->buffer, impl_->order, impl_->decimals,
                                     [&](std::size_t i) { return values[i]; }))
     return fail(Errc::invalid_data, unwritable_message(impl_->names[*bad], impl_->rows, values[*bad]),
                 impl_->file.name());
