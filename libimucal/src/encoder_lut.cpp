@@ -134,25 +134,91 @@ struct PreparedRun {
   double rate_rad_s = 0;
   double revolutions = 0;
   double direction = 1;  // sign of the rate
+  // With a rate reference: its integral minus its best-fit line (rad), the true
+  // motion's deviation from a constant rate; empty without one.
+  std::vector<double> motion;
+  std::string reference_label = kNoRateReference;
+  double reference_ratio = 0;
 
   double duration_s() const { return 2 * half_span_s; }
   double line(double t_s) const { return line_offset_rad + rate_rad_s * (t_s - t_mid); }
+  // The reading minus the line and the reference's motion: what the estimators model.
+  double detrended(std::size_t i) const { return u[i] - line(t[i]) - (motion.empty() ? 0.0 : motion[i]); }
 };
 
+// Best-fit line y ≈ offset + slope·(t − t_mid): {offset, slope}.
+std::pair<double, double> fit_line(std::span<const double> t, std::span<const double> y, double t_mid) {
+  double st = 0, sy = 0, stt = 0, sty = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    const double dt = t[i] - t_mid;
+    st += dt, sy += y[i], stt += dt * dt, sty += dt * y[i];
+  }
+  const double nn = static_cast<double>(t.size());
+  const double den = nn * stt - st * st;
+  const double slope = den > 0 ? (nn * sty - st * sy) / den : 0;
+  return {(sy - slope * st) / nn, slope};
+}
+
+// Integrates the reference over the run, checks it against the readings over the
+// run's whole revolutions (the readings advance exactly 2π·N between their first and
+// last crossing of a multiple of 2π, whatever the encoder error), and keeps its
+// deviation from a line. Its bias and the line's rate both go into that line.
+Result<void> add_reference_motion(PreparedRun& r, std::span<const double> rate, const std::string& label) {
+  const std::size_t n = r.t.size();
+  std::vector<double> angle(n, 0.0);
+  for (std::size_t i = 1; i < n; ++i) angle[i] = angle[i - 1] + 0.5 * (rate[i] + rate[i - 1]) * (r.t[i] - r.t[i - 1]);
+  if ((angle.back() - angle.front()) * r.direction < 0)
+    for (double& a : angle) a = -a;
+  // First and last crossing, as the seed estimator cuts revolutions.
+  const double dir = r.direction;
+  double target = dir > 0 ? (std::floor(r.u[0] / kTwoPi) + 1) * kTwoPi : (std::ceil(r.u[0] / kTwoPi) - 1) * kTwoPi;
+  double first = kNaN, last = kNaN;
+  int crossings = 0;
+  for (std::size_t i = 1; i < n; ++i)
+    while (dir * (r.u[i] - target) >= 0) {
+      const double du = r.u[i] - r.u[i - 1];
+      const double f = du != 0 ? std::clamp((target - r.u[i - 1]) / du, 0.0, 1.0) : 1.0;
+      const double a = angle[i - 1] + f * (angle[i] - angle[i - 1]);
+      if (crossings++ == 0) first = a;
+      last = a;
+      target += dir * kTwoPi;
+    }
+  const int whole = crossings - 1;
+  if (whole < 1)
+    return fail(Errc::invalid_data, "encoder run: no whole revolution to check the rate reference against");
+  r.reference_ratio = dir * (last - first) / (kTwoPi * whole);
+  if (!(r.reference_ratio >= 0.6 && r.reference_ratio <= 1.6))
+    return fail(Errc::invalid_data,
+                fmt::format("encoder run: over {} whole revolutions the rate reference {} turned {:.3f} times the "
+                            "readings' angle: not the turning axis, or its scale is wrong (another range setting?)",
+                            whole, label, r.reference_ratio));
+  const auto [offset, slope] = fit_line(r.t, angle, r.t_mid);
+  r.motion.resize(n);
+  for (std::size_t i = 0; i < n; ++i) r.motion[i] = angle[i] - (offset + slope * (r.t[i] - r.t_mid));
+  r.reference_label = label;
+  return {};
+}
+
 Result<PreparedRun> prepare_run(std::span<const double> t_s, std::span<const double> angle_deg,
-                                const EncoderLutOptions& o) {
+                                const EncoderLutOptions& o, const RateReference* ref = nullptr) {
   if (t_s.size() != angle_deg.size())
     throw std::invalid_argument(fmt::format("encoder run: t_s has {} samples, angle_deg {}", t_s.size(),
                                             angle_deg.size()));
+  if (ref && ref->rate_rad_s.size() != t_s.size())
+    throw std::invalid_argument(fmt::format("encoder run: t_s has {} samples, the rate reference {}", t_s.size(),
+                                            ref->rate_rad_s.size()));
   if (const std::string why = o.validate(); !why.empty())
     throw std::invalid_argument("EncoderLutOptions: " + why);
   PreparedRun r;
   r.t.reserve(t_s.size());
   r.u.reserve(t_s.size());
+  std::vector<double> ref_rate;
   for (std::size_t i = 0; i < t_s.size(); ++i) {
-    if (std::isnan(t_s[i]) || std::isnan(angle_deg[i])) continue;
-    if (!std::isfinite(t_s[i]) || !std::isfinite(angle_deg[i]))
+    const double q = ref ? ref->rate_rad_s[i] : 0.0;
+    if (std::isnan(t_s[i]) || std::isnan(angle_deg[i]) || std::isnan(q)) continue;
+    if (!std::isfinite(t_s[i]) || !std::isfinite(angle_deg[i]) || !std::isfinite(q))
       return fail(Errc::invalid_data, fmt::format("encoder run: sample {} is infinite", i));
+    if (ref) ref_rate.push_back(q);
     if (!r.t.empty() && !(t_s[i] > r.t.back()))
       return fail(Errc::invalid_data,
                   fmt::format("encoder run: t is not strictly increasing at sample {} (t = {} s after {} s)", i,
@@ -220,6 +286,8 @@ Result<PreparedRun> prepare_run(std::span<const double> t_s, std::span<const dou
                               local * kDegPerRad, r.t[start], r.t[i], rate_deg_s, 100 * o.max_rate_deviation));
     start = i;
   }
+  if (ref)
+    if (auto ok = add_reference_motion(r, ref_rate, ref->label); !ok) return std::unexpected(ok.error());
   return r;
 }
 
@@ -499,6 +567,60 @@ void apply_lut_to_angles(std::span<double> angle_deg, const EncoderLut& lut) {
 }
 
 // ---------------------------------------------------------------------------------
+// Rate reference
+std::optional<double> datasheet_gyro_scale_rad_s(std::string_view sensor) noexcept {
+  if (sensor == "gyr1") return 8.75e-3 / kDegPerRad;  // L3G4200D at ±250 dps: 8.75 mdps/LSB
+  if (sensor == "gyr2") return 1.0 / 131.0 / kDegPerRad;  // MPU-6050 at ±250 °/s: 131 LSB/(°/s)
+  return std::nullopt;
+}
+
+Result<RateReference> gyro_rate_reference(std::span<const double> gx, std::span<const double> gy,
+                                          std::span<const double> gz, std::span<const double> other_axis_deg,
+                                          double scale, std::string label, double max_other_motion_deg,
+                                          double saturation_counts) {
+  const std::size_t n = gx.size();
+  if (gy.size() != n || gz.size() != n || other_axis_deg.size() != n)
+    throw std::invalid_argument(fmt::format("gyro_rate_reference: columns of {}, {}, {} and {} samples", n, gy.size(),
+                                            gz.size(), other_axis_deg.size()));
+  // The other servo must hold still: while it turns, the rotation axis of this one
+  // moves in the IMU, and a projection on one direction mixes the two rates.
+  std::vector<double> other;
+  for (double a : other_axis_deg)
+    if (std::isfinite(a)) other.push_back(a / kDegPerRad);
+  detail::unwrap_rad(other);
+  if (!other.empty()) {
+    const auto [lo, hi] = std::minmax_element(other.begin(), other.end());
+    const double span_deg = (*hi - *lo) * kDegPerRad;
+    if (span_deg > max_other_motion_deg)
+      return fail(Errc::invalid_data,
+                  fmt::format("{}: the other axis moves {:.1f} deg during the run (more than {} deg): its rotation "
+                              "mixes into the gyro's; record one axis at a time for a gyro reference",
+                              label, span_deg, max_other_motion_deg));
+  }
+  RateReference ref;
+  ref.label = std::move(label);
+  ref.rate_rad_s.assign(n, kNaN);
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  std::size_t used = 0;
+  auto usable = [&](std::size_t i) {
+    for (double v : {gx[i], gy[i], gz[i]})
+      if (!std::isfinite(v) || std::abs(v) >= saturation_counts) return false;
+    return true;
+  };
+  for (std::size_t i = 0; i < n; ++i)
+    if (usable(i)) {
+      mean += Eigen::Vector3d(gx[i], gy[i], gz[i]);
+      ++used;
+    }
+  if (used == 0 || mean.norm() == 0)
+    return fail(Errc::invalid_data, fmt::format("{}: no unsaturated gyro sample that turns", ref.label));
+  const Eigen::Vector3d axis = mean.normalized();
+  for (std::size_t i = 0; i < n; ++i)
+    if (usable(i)) ref.rate_rad_s[i] = scale * axis.dot(Eigen::Vector3d(gx[i], gy[i], gz[i]));
+  return ref;
+}
+
+// ---------------------------------------------------------------------------------
 // CSV
 std::string format_lut_csv(const EncoderLut& lut) {
   const auto& pv = lut.provenance();
@@ -506,6 +628,7 @@ std::string format_lut_csv(const EncoderLut& lut) {
   if (!pv.source_run.empty()) out += fmt::format("# source_run: {}\n", one_line(pv.source_run));
   if (!pv.axis.empty()) out += fmt::format("# axis: {}\n", one_line(pv.axis));
   if (!pv.estimator.empty()) out += fmt::format("# estimator: {}\n", one_line(pv.estimator));
+  if (!pv.rate_reference.empty()) out += fmt::format("# rate_reference: {}\n", one_line(pv.rate_reference));
   out += fmt::format("# crc16: 0x{:04X}\n", lut.crc16());
   out += kCsvHeader;
   out += '\n';
@@ -566,6 +689,8 @@ Result<EncoderLut> parse_lut_csv(std::string_view text, std::string_view name_vi
         pv.axis = value;
       } else if (key == "estimator") {
         pv.estimator = value;
+      } else if (key == "rate_reference") {
+        pv.rate_reference = value;
       }
       continue;
     }
@@ -682,6 +807,7 @@ std::string format_lut_c_header(const EncoderLut& lut, const LutHeaderOptions& o
   out += fmt::format(" * Source run: {}\n", pv.source_run.empty() ? "(not given)" : one_line(pv.source_run));
   out += fmt::format(" * Axis: {}\n", pv.axis.empty() ? "(not given)" : one_line(pv.axis));
   out += fmt::format(" * Estimator: {}\n", pv.estimator.empty() ? "(not given)" : one_line(pv.estimator));
+  if (!pv.rate_reference.empty()) out += fmt::format(" * Rate reference: {}\n", one_line(pv.rate_reference));
   out += fmt::format(" * Peak-to-peak: {:.4f} deg\n", lut.peak_to_peak_deg());
   out += fmt::format(" * Checksum: CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF) over the {} entries\n", n);
   out += fmt::format(" *   as big-endian int16 = 0x{:04X}\n */\n", lut.crc16());
@@ -805,8 +931,8 @@ std::string EncoderLutOptions::validate() const {
 }
 
 Result<EncoderLutEstimate> estimate_lut_seed(std::span<const double> t_s, std::span<const double> angle_deg,
-                                             const EncoderLutOptions& o) {
-  auto prepared = prepare_run(t_s, angle_deg, o);
+                                             const EncoderLutOptions& o, const RateReference* reference) {
+  auto prepared = prepare_run(t_s, angle_deg, o, reference);
   if (!prepared) return std::unexpected(prepared.error());
   const PreparedRun& run = *prepared;
   const std::size_t n = run.t.size();
@@ -815,7 +941,7 @@ Result<EncoderLutEstimate> estimate_lut_seed(std::span<const double> t_s, std::s
   // 1–2: unwrapped reading minus the best-fit line; 3: minus a slow polynomial in time.
   std::vector<double> y(n), x(n);
   for (std::size_t i = 0; i < n; ++i) {
-    y[i] = run.u[i] - run.line(run.t[i]);
+    y[i] = run.detrended(i);
     x[i] = (run.t[i] - run.t_mid) / run.half_span_s;
   }
   const std::vector<double> slow = fit_legendre(x, y, o.seed_detrend_degree);
@@ -920,22 +1046,24 @@ Result<EncoderLutEstimate> estimate_lut_seed(std::span<const double> t_s, std::s
   out.estimator = LutEstimator::seed;
   out.lut = EncoderLut(std::move(smooth),
                        {{}, {}, fmt::format("seed poly{}/{}% smooth{}", o.seed_detrend_degree, o.seed_min_match_percent,
-                                            o.seed_smooth_degree)});
+                                            o.seed_smooth_degree), run.reference_label});
   out.harmonics = out.lut.harmonics(o.harmonics);
   out.model_residual_rms_deg = std::sqrt(kept_ss / (static_cast<double>(kept) * N)) * kDegPerRad;
   out.iterations = iterations;
   out.converged = true;
   out.revolutions = std::move(stats);
+  out.rate_reference = run.reference_label;
+  out.reference_ratio = run.reference_ratio;
   return out;
 }
 
 Result<EncoderLutEstimate> estimate_lut_fourier(std::span<const double> t_s, std::span<const double> angle_deg,
-                                                const EncoderLutOptions& o) {
-  auto prepared = prepare_run(t_s, angle_deg, o);
+                                                const EncoderLutOptions& o, const RateReference* reference) {
+  auto prepared = prepare_run(t_s, angle_deg, o, reference);
   if (!prepared) return std::unexpected(prepared.error());
   const PreparedRun& run = *prepared;
   std::vector<double> y(run.t.size());
-  for (std::size_t i = 0; i < y.size(); ++i) y[i] = run.u[i] - run.line(run.t[i]);
+  for (std::size_t i = 0; i < y.size(); ++i) y[i] = run.detrended(i);
   const FourierFit fit = fit_fourier_model(run, y, o.harmonics, o.leakage_taper, true, o);
 
   const int N = o.counts_per_rev;
@@ -952,12 +1080,14 @@ Result<EncoderLutEstimate> estimate_lut_fourier(std::span<const double> t_s, std
   out.estimator = LutEstimator::fourier;
   out.lut = EncoderLut(std::move(table),
                        {{}, {}, fmt::format("fourier K={} knots/{}rev{}", o.harmonics, o.drift_knot_spacing_rev,
-                                            o.leakage_taper ? " hann" : "")});
+                                            o.leakage_taper ? " hann" : ""), run.reference_label});
   out.harmonics = to_harmonics(fit);
   out.model_residual_rms_deg = fit.residual_rms_rad * kDegPerRad;
   out.robust_sigma_deg = fit.robust_sigma_rad * kDegPerRad;
   out.iterations = fit.iterations;
   out.converged = fit.converged;
+  out.rate_reference = run.reference_label;
+  out.reference_ratio = run.reference_ratio;
   return out;
 }
 
@@ -969,7 +1099,7 @@ LutEvaluation evaluate_prepared(const PreparedRun& run, const EncoderLut* lut, s
   std::vector<double> y(run.t.size());
   for (std::size_t i = 0; i < y.size(); ++i) {
     const double e_rad = lut ? lut->error_deg(run.phi[i] * kDegPerRad) / kDegPerRad : 0.0;
-    y[i] = run.u[i] - e_rad - run.line(run.t[i]);
+    y[i] = run.detrended(i) - e_rad;
   }
   LutEvaluation ev;
   ev.label = std::move(label);
@@ -988,8 +1118,9 @@ LutEvaluation evaluate_prepared(const PreparedRun& run, const EncoderLut* lut, s
 }  // namespace
 
 Result<LutEvaluation> evaluate_lut(std::span<const double> t_s, std::span<const double> angle_deg,
-                                   const EncoderLut* lut, std::string label, const EncoderLutOptions& o) {
-  auto prepared = prepare_run(t_s, angle_deg, o);
+                                   const EncoderLut* lut, std::string label, const EncoderLutOptions& o,
+                                   const RateReference* reference) {
+  auto prepared = prepare_run(t_s, angle_deg, o, reference);
   if (!prepared) return std::unexpected(prepared.error());
   if (lut && lut->counts_per_rev() != o.counts_per_rev)
     throw std::invalid_argument(fmt::format("evaluate_lut: table of {} counts, options say {}", lut->counts_per_rev(),
@@ -999,11 +1130,13 @@ Result<LutEvaluation> evaluate_lut(std::span<const double> t_s, std::span<const 
 
 Result<EncoderLutSummary> summarize_encoder_luts(std::span<const double> t_s, std::span<const double> angle_deg,
                                                  std::span<const EncoderLutEstimate> estimates,
-                                                 const EncoderLutOptions& o) {
-  auto prepared = prepare_run(t_s, angle_deg, o);
+                                                 const EncoderLutOptions& o, const RateReference* reference) {
+  auto prepared = prepare_run(t_s, angle_deg, o, reference);
   if (!prepared) return std::unexpected(prepared.error());
   const PreparedRun& run = *prepared;
   EncoderLutSummary s;
+  s.rate_reference = run.reference_label;
+  s.reference_ratio = run.reference_ratio;
   s.samples = run.t.size();
   s.duration_s = run.duration_s();
   s.mean_rate_deg_s = run.rate_rad_s * kDegPerRad;
@@ -1028,6 +1161,13 @@ Result<EncoderLutSummary> summarize_encoder_luts(std::span<const double> t_s, st
 std::string EncoderLutSummary::brief() const {
   std::string out = fmt::format("encoder run: {} samples, {:.1f} s, {:.3f} deg/s, {:.2f} revolutions\n", samples,
                                 duration_s, mean_rate_deg_s, revolutions);
+  if (reference_ratio > 0)
+    out += fmt::format("rate reference: {}; over the whole revolutions it turned {:.4f} times the readings' angle\n",
+                       rate_reference, reference_ratio);
+  else
+    out += fmt::format("rate reference: {}: a speed ripple at a harmonic of the rotation (once per revolution: "
+                       "cogging, an eccentric load) cannot be told from the encoder error and is in the tables\n",
+                       rate_reference);
   std::size_t w = 10;
   for (const auto& c : columns) w = std::max(w, c.label.size() + 2);
   auto row = [&](std::string_view name, auto cell) {

@@ -166,6 +166,8 @@ std::string SyntheticOptions::validate() const {
     if (!(s.duration_s > 0) || !std::isfinite(s.outer_rate_deg_s) || !std::isfinite(s.inner_rate_deg_s))
       return "every schedule segment needs duration_s > 0 and finite rates";
   if (!(max_accel_deg_s2 > 0)) return "max_accel_deg_s2 must be > 0";
+  // Beyond 1 rad the shaft would turn backwards in every revolution (dθ/dθs = 1 + A·cos < 0).
+  if (!(std::abs(speed_ripple_deg) < 45.0)) return "speed_ripple_deg must be within ±45";
   if (!(gravity_m_s2 > 0)) return "gravity_m_s2 must be > 0";
   if (!(imu_repeat_prob >= 0 && imu_repeat_prob < 1)) return "imu_repeat_prob must be in [0, 1)";
   if (!(glitch_prob >= 0 && glitch_prob < 1)) return "glitch_prob must be in [0, 1)";
@@ -258,6 +260,15 @@ TrueMotion integrate(const SyntheticOptions& o, const std::vector<double>& times
   AxisTruth x(ends, cx, o.max_accel_deg_s2 * kDegToRad, o.start_outer_deg * kDegToRad, o.ripple_rel, o.ripple_hz);
   AxisTruth y(ends, cy, o.max_accel_deg_s2 * kDegToRad, o.start_inner_deg * kDegToRad, o.ripple_rel,
               o.ripple_hz * 1.37);
+  // The shaft-fixed ripple θ = θs + A·sin(θs + φ), its rate and acceleration by the chain rule.
+  const double a = o.speed_ripple_deg * kDegToRad;
+  const auto shaft_ripple = [a](double phase, double& angle, double& rate, double& accel) {
+    if (a == 0) return;
+    const double s = std::sin(angle + phase), c = std::cos(angle + phase);
+    accel = accel * (1.0 + a * c) - rate * rate * a * s;
+    rate *= 1.0 + a * c;
+    angle += a * s;
+  };
   TrueMotion m;
   m.state.resize(times.size());
   for (std::size_t i = 0; i < times.size(); ++i) {
@@ -265,6 +276,8 @@ TrueMotion integrate(const SyntheticOptions& o, const std::vector<double>& times
     auto& s = m.state[i];
     x.advance(t, s.outer_rad, s.outer_rate_rad_s, s.outer_accel_rad_s2);
     y.advance(t, s.inner_rad, s.inner_rate_rad_s, s.inner_accel_rad_s2);
+    shaft_ripple(0.9, s.outer_rad, s.outer_rate_rad_s, s.outer_accel_rad_s2);
+    shaft_ripple(2.3, s.inner_rad, s.inner_rate_rad_s, s.inner_accel_rad_s2);
   }
   return m;
 }

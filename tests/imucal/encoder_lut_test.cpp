@@ -120,7 +120,7 @@ EncoderLut synthesised_table(double a1_deg, double a2_deg) {
     const double phi = 2 * kPi * j / 4096;
     e[static_cast<std::size_t>(j)] = (a1_deg * std::sin(phi + 0.5) + a2_deg * std::cos(2 * phi)) / kDegPerCount;
   }
-  return EncoderLut(std::move(e), {"synthetic.csv", "x", "test"});
+  return EncoderLut(std::move(e), {"synthetic.csv", "x", "test", ""});
 }
 
 std::filesystem::path temp_path(const std::string& name) {
@@ -434,8 +434,8 @@ TEST(Estimators, WrappedAndUnwrappedReadingsGiveTheSameTable) {
   const SyntheticRun unwrapped = make_run(enc, spec);
   ASSERT_GT(unwrapped.angle_deg.back(), 3000.0);
   for (auto estimate : {&imucal::estimate_lut_fourier, &imucal::estimate_lut_seed}) {
-    auto a = estimate(wrapped.t_s, wrapped.angle_deg, {});
-    auto b = estimate(unwrapped.t_s, unwrapped.angle_deg, {});
+    auto a = estimate(wrapped.t_s, wrapped.angle_deg, {}, nullptr);
+    auto b = estimate(unwrapped.t_s, unwrapped.angle_deg, {}, nullptr);
     ASSERT_TRUE(a && b);
     for (int j = 0; j < 4096; j += 97)
       EXPECT_NEAR(a->lut.correction_counts()[static_cast<std::size_t>(j)], b->lut.correction_counts()[static_cast<std::size_t>(j)], 1e-6);
@@ -568,7 +568,7 @@ TEST(Estimators, RefuseRunsThatCannotDefineATable) {
   spec.duration_s = 15;  // 2.5 revolutions at 60 °/s
   const SyntheticRun short_run = make_run(enc, spec);
   for (auto estimate : {&imucal::estimate_lut_fourier, &imucal::estimate_lut_seed}) {
-    auto r = estimate(short_run.t_s, short_run.angle_deg, {});
+    auto r = estimate(short_run.t_s, short_run.angle_deg, {}, nullptr);
     ASSERT_FALSE(r);
     EXPECT_EQ(r.error().code, imucal::Errc::invalid_data);
     EXPECT_NE(r.error().message.find("revolutions"), std::string::npos) << r.error().message;

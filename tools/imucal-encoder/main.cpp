@@ -1,6 +1,7 @@
 // imucal-encoder: the encoder's error-compensation table from a constant-rate run.
-// Thin: read the run log → EncoderLutOptions → estimate_lut_* → write files, print
-// the side-by-side summary (docs/encoder-compensation.md).
+// Thin: read the run log → EncoderLutOptions (+ the gyro as rate reference) →
+// estimate_lut_* → write files, print the side-by-side summary
+// (docs/encoder-compensation.md).
 #include <fmt/format.h>
 
 #include <cstdio>
@@ -35,7 +36,8 @@ int main(int argc, char** argv) {
       "correction table (CSV for imucal-fit, C header for the servo firmware).\n"
       "The summary (stdout) puts the uncorrected run and each estimator side by side."};
   app.set_version_flag("--version", std::string("imucal-encoder ") + GIMBALCAL_VERSION);
-  std::string run_path, axis, estimator_name = "both", lut_out, header_out, stats_out, check_lut, symbol;
+  std::string run_path, axis, estimator_name = "both", lut_out, header_out, stats_out, check_lut, symbol,
+      gyro = "auto";
   int harmonics = imucal::EncoderLutOptions{}.harmonics;
   double from_s = -std::numeric_limits<double>::infinity(), to_s = std::numeric_limits<double>::infinity();
   bool full = false;
@@ -54,6 +56,12 @@ int main(int argc, char** argv) {
   app.add_option("--symbol", symbol, "C array name in the header (default encoder_lut_<axis>)");
   app.add_option("--stats-out", stats_out, "write the seed estimator's per-revolution statistics (CSV)");
   app.add_option("--check-lut", check_lut, "also evaluate this table (CSV) on the run, e.g. on a second run");
+  app.add_option("--gyro", gyro,
+                 "rate reference for the true motion: the IMU gyro (gyr1, gyr2) about the turning axis, so\n"
+                 "that a speed ripple at a harmonic of the rotation is not taken for encoder error; auto:\n"
+                 "the first gyro in the log; none: assume a constant rate")
+      ->check(CLI::IsMember({"auto", "gyr1", "gyr2", "none"}))
+      ->capture_default_str();
   app.add_option("--from-s", from_s, "use only rows with t ≥ this (cut the spin-up), s");
   app.add_option("--to-s", to_s, "use only rows with t ≤ this (cut the stop), s");
   app.add_flag("--full", full, "print remaining harmonics, the Fourier fit and the revolution table");
@@ -61,7 +69,8 @@ int main(int argc, char** argv) {
       "Examples:\n"
       "  imucal-encoder run-x.csv --axis x --lut-out lut-x.csv --header-out lut_x.h\n"
       "  imucal-encoder run-x.csv --axis x --estimator seed --stats-out revs.csv --lut-out seed-x.csv --full\n"
-      "  imucal-encoder run-x-2.csv --axis x --from-s 5 --estimator fourier --check-lut lut-x.csv\n\n" +
+      "  imucal-encoder run-x-2.csv --axis x --from-s 5 --estimator fourier --check-lut lut-x.csv\n"
+      "  imucal-encoder run-x.csv --axis x --gyro gyr2 --lut-out lut-x.csv\n\n" +
       cli::exit_codes_help(false, false));
   if (const int rc = cli::parse(app, argc, argv); rc >= 0) return rc;
 
@@ -103,14 +112,58 @@ int main(int argc, char** argv) {
   t = &time_base->instant_s;
 
   if (!(from_s < to_s)) return usage_error("--from-s must be below --to-s");
+  std::vector<std::size_t> rows;
   std::vector<double> t_cut, angle_cut;
   for (std::size_t i = 0; i < t->size(); ++i)
     if ((*t)[i] >= from_s && (*t)[i] <= to_s) {
+      rows.push_back(i);
       t_cut.push_back((*t)[i]);
       angle_cut.push_back((*angle)[i]);
     }
   t = &t_cut;
   angle = &angle_cut;
+
+  // The rate reference: a gyro about the turning axis, when the log has one and the
+  // other axis holds still.
+  std::optional<imucal::RateReference> reference;
+  std::string no_reference_why = gyro == "none" ? "--gyro none" : "the log has no gyro";
+  if (gyro != "none") {
+    std::string sensor = gyro;
+    if (gyro == "auto")
+      for (const char* g : {"gyr1", "gyr2"})
+        if (log->has_sensor(g)) {
+          sensor = g;
+          break;
+        }
+    if (sensor != "auto" && !log->has_sensor(sensor))
+      return runtime_error({imucal::Errc::invalid_data, fmt::format("--gyro {}: the log has no {} columns", sensor, sensor),
+                            run_path});
+    if (sensor != "auto") {
+      const std::string other_column = axis == "x" ? "y_angle_meas" : "x_angle_meas";
+      auto cut = [&](std::string_view column) {
+        std::vector<double> v;
+        const auto* c = log->find(column);
+        for (std::size_t i : rows) v.push_back(c ? (*c)[i] : std::numeric_limits<double>::quiet_NaN());
+        return v;
+      };
+      auto ref = imucal::gyro_rate_reference(cut(sensor + "_x"), cut(sensor + "_y"), cut(sensor + "_z"),
+                                             cut(other_column), *imucal::datasheet_gyro_scale_rad_s(sensor),
+                                             sensor + " (gyro about the turning axis, datasheet scale)");
+      if (ref) {
+        reference = std::move(*ref);
+      } else {
+        if (gyro != "auto") return runtime_error(ref.error());
+        no_reference_why = ref.error().message;
+      }
+    }
+  }
+  if (!reference)
+    std::fprintf(stderr,
+                 "imucal-encoder: warning: no rate reference (%s): the rate is assumed constant, so a speed ripple at "
+                 "a harmonic of the rotation (once per revolution: cogging, an eccentric load) cannot be told from "
+                 "the encoder error and goes into the table\n",
+                 no_reference_why.c_str());
+  const imucal::RateReference* ref = reference ? &*reference : nullptr;
 
   std::optional<imucal::EncoderLut> checked;
   if (!check_lut.empty()) {
@@ -121,7 +174,7 @@ int main(int argc, char** argv) {
 
   std::vector<imucal::EncoderLutEstimate> estimates;
   auto add = [&](auto estimate) -> std::optional<imucal::Error> {
-    auto est = estimate(*t, *angle, options);
+    auto est = estimate(*t, *angle, options, ref);
     if (!est) return est.error();
     estimates.push_back(std::move(*est));
     return std::nullopt;
@@ -131,11 +184,11 @@ int main(int argc, char** argv) {
   if (want_fourier)
     if (auto e = add(&imucal::estimate_lut_fourier)) return runtime_error(*e);
 
-  auto summary = imucal::summarize_encoder_luts(*t, *angle, estimates, options);
+  auto summary = imucal::summarize_encoder_luts(*t, *angle, estimates, options, ref);
   if (!summary) return runtime_error(summary.error());
   if (checked) {
     auto ev = imucal::evaluate_lut(*t, *angle, &*checked, std::filesystem::path(check_lut).filename().string(),
-                                   options);
+                                   options, ref);
     if (!ev) return runtime_error(ev.error());
     summary->columns.push_back(std::move(*ev));
   }

@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 1, truth_seed = 0;
   bool no_mag = false, temp_coefficients = false;
   double gsens_deg_s_g = 0, size_effect_mm = 0, temperature_c = 25, self_heating_c = 0, self_heating_s = 60;
+  double speed_ripple_deg = 0;
   app.add_option("-o,--output", out, "Run log to write (gimbal-log/1 CSV)")->required();
   app.add_option("--truth-out", truth_out, "Write the true parameters here (calibration JSON)");
   app.add_option("--matlab", matlab, "Also write the run as a Matlab/Octave .m script");
@@ -34,6 +35,11 @@ int main(int argc, char** argv) {
       ->delimiter(',');
   app.add_option("--rate-hz", rate_hz, "Sample rate, Hz")->capture_default_str()->check(CLI::Range(10.0, 2000.0));
   app.add_option("--encoder-error-deg", encoder_error_deg, "Once-per-revolution encoder error amplitude, deg")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 10.0));
+  app.add_option("--speed-ripple-deg", speed_ripple_deg,
+                 "Once-per-revolution speed ripple of both servos (cogging, an eccentric load): the true angle "
+                 "leads and lags the smooth motion by this amplitude, deg")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 10.0));
   app.add_option("--time-offset-ms", time_offset_ms, "IMU time offset tau, ms")->capture_default_str()->check(CLI::Range(-100.0, 100.0));
@@ -80,6 +86,7 @@ int main(int argc, char** argv) {
   if (no_mag) o.sensors.erase("comp");
   o.encoder_x = imucal::realistic_encoder(encoder_error_deg, 0.3);
   o.encoder_y = imucal::realistic_encoder(encoder_error_deg, 1.7);
+  o.speed_ripple_deg = speed_ripple_deg;
   for (auto& [name, s] : o.sensors) s.time_offset_s = time_offset_ms * 1e-3;
   o.base_tilt_rad = Eigen::Vector2d(tilt_mrad[0] * 1e-3, tilt_mrad[1] * 1e-3);
   imucal::add_example_terms(o.sensors,

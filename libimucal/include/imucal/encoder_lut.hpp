@@ -46,6 +46,9 @@ struct EncoderLutProvenance {
   std::string source_run;  // e.g. "run-x.csv" (a file name, not a path of the recording machine)
   std::string axis;        // "x" or "y"
   std::string estimator;   // e.g. "fourier K=8"
+  // What the true motion was taken as (RateReference): e.g. "gyr1 (gyro about the
+  // turning axis)" or "none (constant rate assumed)"; empty when not known.
+  std::string rate_reference;
 };
 
 // One harmonic of a periodic error in the reading φ (rad):
@@ -125,7 +128,7 @@ IMUCAL_EXPORT void apply_lut_to_angles(std::span<double> angle_deg, const Encode
 // Files.
 //
 // CSV, "encoder-lut/1": `# key: value` metadata lines (format first, then
-// counts_per_rev, source_run, axis, estimator, crc16), the header
+// counts_per_rev, source_run, axis, estimator, rate_reference, crc16), the header
 // `count,correction_counts,correction_deg`, then one row per count 0 … N−1.
 // correction_counts is the double table written to round-trip exactly;
 // correction_deg must agree with it (±1e-6°). The reader accepts CRLF and extra
@@ -161,12 +164,54 @@ IMUCAL_EXPORT Result<EncoderLut> parse_lut_c_header(std::string_view text, std::
 IMUCAL_EXPORT Result<EncoderLut> read_lut_c_header(const std::filesystem::path& path);
 
 // ---------------------------------------------------------------------------------
+// Rate reference. Without one, the estimators take the true angle as the reading's
+// smooth trend (a drift spline, knots ≥ 1 revolution apart): a speed ripple of the
+// servo at a harmonic of the rotation (once per revolution: cogging, an eccentric
+// load, an unbalanced rotor) is then the same function of time as that harmonic of
+// the encoder error, and goes into the table. A rate reference is an independent
+// measurement of the true motion: the estimators integrate it and subtract its
+// deviation from a straight line from the readings before they model the error, so
+// the ripple cancels. Its constant offset (a gyro's bias) does not matter: the drift
+// spline takes it. Its scale does: a reference scale off by x % leaves x % of the
+// ripple in the table (datasheet gyro scales are within ±3 %).
+struct RateReference {
+  // One value per sample of the run, rad/s at the reference's scale, either sign (the
+  // estimators orient it by the readings); NaN: no value (the sample is skipped).
+  std::vector<double> rate_rad_s;
+  std::string label;  // e.g. "gyr1 (gyro about the turning axis)"; tables' rate_reference
+};
+// The provenance text of a table made without a reference.
+inline constexpr const char* kNoRateReference = "none (constant rate assumed)";
+
+// A gyro's raw columns (counts) as the reference for an axis turning while the other
+// holds still: the raw vector projected on its mean direction (the turning axis, fixed
+// in the IMU then), times scale_rad_s_per_count (datasheet_gyro_scale_rad_s()). A
+// sample with a NaN or saturated (|raw| ≥ saturation_counts) component is NaN.
+// `other_axis_deg` are the other servo's readings over the same samples (wrapped or
+// not): when they span more than max_other_motion_deg the other axis turns too, the
+// rotation axis moves in the IMU, and the result is Errc::invalid_data saying so.
+// The spans must have one size (else std::invalid_argument).
+IMUCAL_EXPORT Result<RateReference> gyro_rate_reference(std::span<const double> gyro_x, std::span<const double> gyro_y,
+                                                        std::span<const double> gyro_z,
+                                                        std::span<const double> other_axis_deg,
+                                                        double scale_rad_s_per_count, std::string label,
+                                                        double max_other_motion_deg = 2.0,
+                                                        double saturation_counts = 32767);
+// The datasheet scale of a gyro of known_sensors() at the project's range
+// (sensor-defaults.md: gyr1 L3G4200D 8.75 mdps/LSB, gyr2 MPU-6050 131 LSB/(°/s)),
+// rad/s per count; nullopt for any other name.
+IMUCAL_EXPORT std::optional<double> datasheet_gyro_scale_rad_s(std::string_view sensor) noexcept;
+
+// ---------------------------------------------------------------------------------
 // Estimators. Input: one axis of a constant-rate run, t_s (s, strictly increasing)
 // and angle_deg (raw encoder readings, deg, wrapped to [0,360) or unwrapped,
-// quantised). Rows where either is NaN are skipped. Both spans must have the same
-// size (else std::invalid_argument). Expected failures return Errc::invalid_data:
-// fewer than min_revolutions, too few samples per revolution, a rate that is not
-// constant, a time gap that breaks the unwrapping, every revolution dropped.
+// quantised), and optionally a rate reference over the same samples. Rows where
+// any is NaN are skipped. All spans must have the same size (else
+// std::invalid_argument). Expected failures return Errc::invalid_data: fewer than
+// min_revolutions, too few samples per revolution, a rate that is not constant, a
+// time gap that breaks the unwrapping, every revolution dropped, a reference whose
+// angle over the run's whole revolutions is not within 0.6–1.6 of the readings'
+// (another axis, or a wrong scale such as another range setting).
 
 struct EncoderLutOptions {
   int counts_per_rev = kEncoderCountsPerRev;
@@ -215,6 +260,11 @@ struct EncoderLutEstimate {
   int iterations = 0;                 // seed: averaging rounds; fourier: IRLS iterations
   bool converged = true;              // fourier: IRLS met its tolerance
   std::vector<RevolutionStats> revolutions;  // seed only
+  // RateReference::label, or kNoRateReference (also in lut.provenance()).
+  std::string rate_reference = kNoRateReference;
+  // With a reference: its angle over the run's whole revolutions / the readings'
+  // (scale error and bias/rate together; 1 for a perfect reference); 0 without.
+  double reference_ratio = 0;
 };
 
 // The seed's procedure (docs/encoder-compensation.md §3): unwrap; remove the
@@ -225,7 +275,8 @@ struct EncoderLutEstimate {
 // dropped; fit a polynomial of seed_smooth_degree in position; remove its mean.
 IMUCAL_EXPORT Result<EncoderLutEstimate> estimate_lut_seed(std::span<const double> t_s,
                                                            std::span<const double> angle_deg,
-                                                           const EncoderLutOptions& options = {});
+                                                           const EncoderLutOptions& options = {},
+                                                           const RateReference* reference = nullptr);
 
 // Linear model over all samples (docs/encoder-compensation.md §4):
 //   reading(t) = s(t) + Σ_{k=1..K} c_k cos kφ + s_k sin kφ + ε,   φ = reading mod 2π
@@ -233,10 +284,12 @@ IMUCAL_EXPORT Result<EncoderLutEstimate> estimate_lut_seed(std::span<const doubl
 // zero angle, the rate and the slow drift), solved by weighted least squares with
 // Huber IRLS weights (× a Hann taper when leakage_taper). Assumes that the speed
 // ripple has no component at k·(rotation frequency): such a component is
-// indistinguishable from harmonic k of the encoder error.
+// indistinguishable from harmonic k of the encoder error, unless a `reference` gives
+// the true motion (then y = reading − the reference's deviation from a line).
 IMUCAL_EXPORT Result<EncoderLutEstimate> estimate_lut_fourier(std::span<const double> t_s,
                                                               std::span<const double> angle_deg,
-                                                              const EncoderLutOptions& options = {});
+                                                              const EncoderLutOptions& options = {},
+                                                           const RateReference* reference = nullptr);
 
 // ---------------------------------------------------------------------------------
 // Side-by-side evaluation of tables on a run (in-sample unless the run is a second
@@ -264,22 +317,29 @@ struct EncoderLutSummary {
   std::vector<LutEvaluation> columns;        // "raw" first
   std::vector<HarmonicEstimate> fourier_fit;  // when a fourier estimate was summarised
   std::vector<RevolutionStats> revolutions_seed;  // when a seed estimate was summarised
+  std::string rate_reference = kNoRateReference;  // as in EncoderLutEstimate
+  double reference_ratio = 0;
 
-  // A few lines: the run, then one column per table (residual and periodic RMS).
+  // A few lines: the run and its rate reference (without one, that a ripple at a
+  // harmonic of the rotation cannot be told from the error), then one column per
+  // table (residual and periodic RMS).
   IMUCAL_EXPORT std::string brief() const;
   // brief() + remaining harmonics per column, fitted harmonics, revolution table.
   IMUCAL_EXPORT std::string full() const;
 };
 
-// Evaluates one table (nullptr: no correction, labelled as given).
+// Evaluates one table (nullptr: no correction, labelled as given); with a
+// `reference`, on the readings minus its motion, as the estimators model them.
 IMUCAL_EXPORT Result<LutEvaluation> evaluate_lut(std::span<const double> t_s,
                                                  std::span<const double> angle_deg,
                                                  const EncoderLut* lut, std::string label,
-                                                 const EncoderLutOptions& options = {});
+                                                 const EncoderLutOptions& options = {},
+                                                 const RateReference* reference = nullptr);
 // "raw" plus one column per estimate, in the order given.
 IMUCAL_EXPORT Result<EncoderLutSummary> summarize_encoder_luts(
     std::span<const double> t_s, std::span<const double> angle_deg,
-    std::span<const EncoderLutEstimate> estimates, const EncoderLutOptions& options = {});
+    std::span<const EncoderLutEstimate> estimates, const EncoderLutOptions& options = {},
+    const RateReference* reference = nullptr);
 
 // Per-revolution statistics as CSV:
 // index,start_s,duration_s,kept,dropped_in_iteration,match_percent,rms_deg

@@ -4,8 +4,8 @@
 // sensor truth (SensorTruth) and forward model (simulate_raw).
 //
 // Truth motion: each axis follows a commanded rate schedule with an acceleration
-// limit (trapezoidal ramps, as a rate-controlled servo does), plus an optional
-// speed ripple. The encoders (EncoderModel) quantise the true angles; the IMU
+// limit (trapezoidal ramps, as a rate-controlled servo does), plus optional speed
+// ripples (one in time, one fixed to the shaft angle). The encoders (EncoderModel) quantise the true angles; the IMU
 // samples the true kinematics at t + τ through each sensor's inverse affine map,
 // adds white noise and rounds and saturates to int16 counts.
 
@@ -98,6 +98,11 @@ struct SyntheticOptions {
   double start_outer_deg = 0.0, start_inner_deg = 0.0;
   double ripple_rel = 0.0;                // servo speed ripple, fraction of the rate
   double ripple_hz = 3.7;
+  // A speed ripple fixed to the shaft (cogging, an eccentric load): the true angle
+  // runs ahead of and behind the smooth motion θs once per revolution,
+  //   θ = θs + speed_ripple_deg·sin(θs + φ)   (φ 0.9 rad for X, 2.3 rad for Y),
+  // so an encoder table made without a rate reference takes it for encoder error.
+  double speed_ripple_deg = 0.0;
   EncoderModel encoder_x, encoder_y;       // default: perfect 4096-count encoders
   double servo_rate_noise_deg_s = 0.3;    // noise on x_w_meas / y_w_meas
   std::map<std::string, SensorTruth> sensors = default_imu_truth(1);
