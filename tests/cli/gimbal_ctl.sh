@@ -41,8 +41,13 @@ check "status with --sim-truth-out exits 0" 0 $?
 check "gimbal-sim --truth-out exits 0" 0 $?
 cmp -s "$tmp/ctl_truth.json" "$tmp/sim_truth.json"
 check "--sim-truth-out writes what gimbal-sim --truth-out writes" 0 $?
-"$bin/imucal-fit" export "$tmp/ctl_truth.json" --to csv -o - -q >/dev/null 2>"$tmp/export_truth.err"
-check "imucal-fit reads the --sim-truth-out file" 0 $?
+# The ThreadSanitizer build makes only gimbal-ctl and gimbal-sim (scripts/test.sh).
+if [[ -x "$bin/imucal-fit" ]]; then
+  "$bin/imucal-fit" export "$tmp/ctl_truth.json" --to csv -o - -q >/dev/null 2>"$tmp/export_truth.err"
+  check "imucal-fit reads the --sim-truth-out file" 0 $?
+else
+  echo "skip: imucal-fit is not built here; the --sim-truth-out file is not read back"
+fi
 "$ctl" -d /dev/ttyUSB-none --sim-truth-out "$tmp/x.json" status >/dev/null 2>"$tmp/truth_nosim.err"
 check "--sim-truth-out without -d sim is refused" 1 $?
 expect_text "--sim-truth-out without -d sim says what it needs" "$tmp/truth_nosim.err" \
