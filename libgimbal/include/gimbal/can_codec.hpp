@@ -35,6 +35,9 @@ inline constexpr std::uint32_t kCanImuSampleOffset = 0x0;       // + chunk 0…7
 inline constexpr std::uint32_t kCanImuCalDataOffset = 0x8;      // gateway → IMU
 inline constexpr std::uint32_t kCanImuCalCommitOffset = 0x9;    // gateway → IMU
 inline constexpr std::uint32_t kCanImuCalAckOffset = 0xA;       // IMU → gateway
+inline constexpr std::uint32_t kCanImuCalReadOffset = 0xB;      // gateway → IMU
+inline constexpr std::uint32_t kCanImuCalInfoOffset = 0xC;      // IMU → gateway
+inline constexpr std::uint32_t kCanImuCalReadDataOffset = 0xD;  // IMU → gateway
 
 inline constexpr std::size_t kCanChunkDataBytes = 7;
 inline constexpr std::size_t kServoStateChunks = 3;  // ⌈17 / 7⌉
@@ -78,6 +81,9 @@ enum class CanMessageKind : std::uint8_t {
   imu_calibration_data,
   imu_calibration_commit,
   imu_calibration_ack,
+  imu_calibration_read,       // read request: offset u16, length u8
+  imu_calibration_info,       // answer's first frame: stored u16, capacity u16, crc u16
+  imu_calibration_read_data,  // then the bytes, as ImuCalibrationData
 };
 GIMBAL_EXPORT std::string_view to_string(CanMessageKind v) noexcept;
 GIMBAL_EXPORT std::optional<CanMessageKind> parse_can_message_kind(std::string_view s) noexcept;
@@ -110,6 +116,20 @@ struct ImuCalibrationData {
   }
 };
 
+// A read request: the IMU answers with ImuCalibrationInfo, then the bytes
+// [offset, offset + length) that it holds as imu_calibration_read_data frames.
+struct ImuCalibrationReadRequest {
+  std::uint16_t offset = 0;
+  std::uint8_t length = 0;  // 0…64
+  friend bool operator==(const ImuCalibrationReadRequest&, const ImuCalibrationReadRequest&) = default;
+};
+struct ImuCalibrationInfo {
+  std::uint16_t stored_bytes = 0;
+  std::uint16_t capacity_bytes = 0;
+  std::uint16_t stored_crc16 = 0;
+  friend bool operator==(const ImuCalibrationInfo&, const ImuCalibrationInfo&) = default;
+};
+
 struct ImuCalibrationAck {
   std::uint8_t transfer_id = 0;
   AckStatus status = AckStatus::ok;
@@ -129,6 +149,9 @@ GIMBAL_EXPORT CanFrame encode_imu_calibration_data(const ImuCalibrationData& d, 
 GIMBAL_EXPORT CanFrame encode_imu_calibration_commit(const ImuCalibrationCommit& c,
                                                      const CanLayout& layout = {});
 GIMBAL_EXPORT CanFrame encode_imu_calibration_ack(const ImuCalibrationAck& a, const CanLayout& layout = {});
+GIMBAL_EXPORT CanFrame encode_imu_calibration_read(const ImuCalibrationReadRequest& r, const CanLayout& layout = {});
+GIMBAL_EXPORT CanFrame encode_imu_calibration_info(const ImuCalibrationInfo& i, const CanLayout& layout = {});
+GIMBAL_EXPORT CanFrame encode_imu_calibration_read_data(const ImuCalibrationData& d, const CanLayout& layout = {});
 
 // ---- decoders: check dlc and enum values, not the id (use classify() for that) ----
 // Errc::invalid_data on a wrong dlc, a remote frame or an unknown enum byte.
@@ -138,6 +161,10 @@ GIMBAL_EXPORT imucal::Result<ServoCommand> decode_servo_command(const CanFrame& 
 GIMBAL_EXPORT imucal::Result<ImuCalibrationData> decode_imu_calibration_data(const CanFrame& f);
 GIMBAL_EXPORT imucal::Result<ImuCalibrationCommit> decode_imu_calibration_commit(const CanFrame& f);
 GIMBAL_EXPORT imucal::Result<ImuCalibrationAck> decode_imu_calibration_ack(const CanFrame& f);
+GIMBAL_EXPORT imucal::Result<ImuCalibrationReadRequest> decode_imu_calibration_read(const CanFrame& f);
+GIMBAL_EXPORT imucal::Result<ImuCalibrationInfo> decode_imu_calibration_info(const CanFrame& f);
+// imu_calibration_read_data frames have the layout of calibration data frames:
+// decode them with decode_imu_calibration_data().
 
 // A reassembled record and the receive time of its first chunk (the gateway stamps
 // samples with that: CAN latency is small and steady, unlike the FTDI's).

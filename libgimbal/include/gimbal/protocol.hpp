@@ -75,10 +75,12 @@ enum class MessageType : std::uint8_t {
   imu_calibration_chunk = 0x12,
   imu_calibration_commit = 0x13,
   square_wave_test = 0x14,
+  imu_calibration_read = 0x15,
   gateway_info = 0x81,
   ack = 0x82,
   gateway_status = 0x83,
   watchdog_status = 0x84,
+  imu_calibration_readback = 0x85,
   servo_x_telemetry = 0x90,
   servo_y_telemetry = 0x91,
   imu_data = 0x92,
@@ -236,6 +238,36 @@ struct ImuCalibrationCommit {
   friend bool operator==(const ImuCalibrationCommit&, const ImuCalibrationCommit&) = default;
 };
 
+// Asks for part of the blob the IMU stores (and its size, capacity and CRC):
+// answered by ImuCalibrationReadback. length 0 asks for the header only.
+struct ImuCalibrationRead {
+  std::uint8_t transfer_id = 0;
+  std::uint16_t offset = 0;
+  std::uint8_t length = 0;  // 0…kMaxCalibrationChunkBytes
+  friend bool operator==(const ImuCalibrationRead&, const ImuCalibrationRead&) = default;
+};
+
+// What the IMU stores: its size (0: no calibration), the storage's capacity, the
+// CRC-16/CCITT-FALSE of the stored blob, and the bytes [offset, offset + length) asked
+// for (fewer past its end).
+struct ImuCalibrationReadback {
+  std::uint8_t transfer_id = 0;
+  std::uint16_t stored_bytes = 0;
+  std::uint16_t capacity_bytes = 0;
+  std::uint16_t stored_crc16 = 0;
+  std::uint16_t offset = 0;
+  std::uint8_t length = 0;  // bytes used in `data`, 0…kMaxCalibrationChunkBytes
+  std::array<std::uint8_t, kMaxCalibrationChunkBytes> data{};
+  friend bool operator==(const ImuCalibrationReadback& a, const ImuCalibrationReadback& b) noexcept {
+    if (a.transfer_id != b.transfer_id || a.stored_bytes != b.stored_bytes || a.capacity_bytes != b.capacity_bytes ||
+        a.stored_crc16 != b.stored_crc16 || a.offset != b.offset || a.length != b.length)
+      return false;
+    for (std::size_t i = 0; i < a.length && i < kMaxCalibrationChunkBytes; ++i)
+      if (a.data[i] != b.data[i]) return false;
+    return true;
+  }
+};
+
 // The gateway's built-in test reference (seed): a square wave between min and max
 // whose period shrinks linearly from `period_start_ms` to `period_end_ms` over
 // `total_ms`, the first period 2 s longer so the servo settles; run `repeats` times.
@@ -342,7 +374,8 @@ struct ReducedSample {
 
 using Message = std::variant<Hello, LinkConfig, Reference, ControllerParams, ImuCalibrationChunk,
                              ImuCalibrationCommit, SquareWaveTest, GatewayInfo, Ack, GatewayStatus,
-                             ServoTelemetry, ImuData, ReducedSample, WatchdogConfig, KeepAlive, WatchdogStatus>;
+                             ServoTelemetry, ImuData, ReducedSample, WatchdogConfig, KeepAlive, WatchdogStatus,
+                             ImuCalibrationRead, ImuCalibrationReadback>;
 
 // The type byte a message is sent with.
 GIMBAL_EXPORT MessageType message_type(const Message& m) noexcept;
@@ -350,7 +383,7 @@ GIMBAL_EXPORT MessageType message_type(const Message& m) noexcept;
 // true for types the PC sends (bit 7 clear).
 constexpr bool is_downlink(MessageType t) noexcept { return (static_cast<std::uint8_t>(t) & 0x80u) == 0; }
 
-// Payload size on the UART for a type; for imu_calibration_chunk the largest one.
+// Payload size on the UART for a type; for imu_calibration_chunk and _readback the largest one.
 // nullopt for bytes that are no type of this version.
 constexpr std::optional<std::size_t> payload_size(MessageType t) noexcept {
   switch (t) {
@@ -363,6 +396,8 @@ constexpr std::optional<std::size_t> payload_size(MessageType t) noexcept {
     case MessageType::imu_calibration_chunk: return 5 + kMaxCalibrationChunkBytes;
     case MessageType::imu_calibration_commit: return 5;
     case MessageType::square_wave_test: return 19;
+    case MessageType::imu_calibration_read: return 4;
+    case MessageType::imu_calibration_readback: return 9 + kMaxCalibrationChunkBytes;
     case MessageType::gateway_info: return 13;
     case MessageType::ack: return 3;
     case MessageType::gateway_status: return 22;

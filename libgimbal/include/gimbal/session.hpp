@@ -121,6 +121,9 @@ class GIMBAL_EXPORT Session {
   // Sends and waits for the Ack of this frame, retrying on timeout. Errc::device_nack
   // (with the status) when the gateway refuses, Errc::timeout after all attempts.
   Result<void> request(const Message& m);
+  // Reads [offset, offset + length) of the IMU's stored calibration blob (length 0:
+  // only its size, capacity and CRC), retrying on timeout like request().
+  Result<ImuCalibrationReadback> read_imu_calibration(std::uint16_t offset, std::uint8_t length);
 
   // Reads and decodes until deadline_ns (returns early when `until_sample` and a
   // sample was completed). Not to be mixed with start_receiver().

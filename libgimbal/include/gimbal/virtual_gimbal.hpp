@@ -114,6 +114,8 @@ struct VirtualGimbalOptions {
   TelemetryMode telemetry = TelemetryMode::full;
   std::uint16_t tx_buffer_bytes = 512;  // gateway TX ring; a frame that does not fit is dropped
   std::uint16_t rx_buffer_bytes = 256;  // reported in GatewayInfo
+  // The IMU's calibration storage (EEPROM page): a commit of a larger blob is refused.
+  std::uint16_t imu_calibration_capacity_bytes = 1024;  // 1…4096
   // The reference watchdog at power-up (docs/protocol.md): no Reference (nor a
   // KeepAlive of its session) for this long while driven → rate 0, then hold the
   // angle. 0 disables, else 20…10000; a host's WatchdogConfig changes it.

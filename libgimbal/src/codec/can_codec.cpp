@@ -37,7 +37,7 @@ constexpr std::array<std::pair<ServoCommand, std::string_view>, 2> kServoCommand
     {ServoCommand::hold, "hold"},
     {ServoCommand::start, "start"},
 }};
-constexpr std::array<std::pair<CanMessageKind, std::string_view>, 8> kCanKinds{{
+constexpr std::array<std::pair<CanMessageKind, std::string_view>, 11> kCanKinds{{
     {CanMessageKind::servo_reference, "servo_reference"},
     {CanMessageKind::servo_param, "servo_param"},
     {CanMessageKind::servo_command, "servo_command"},
@@ -46,6 +46,9 @@ constexpr std::array<std::pair<CanMessageKind, std::string_view>, 8> kCanKinds{{
     {CanMessageKind::imu_calibration_data, "imu_calibration_data"},
     {CanMessageKind::imu_calibration_commit, "imu_calibration_commit"},
     {CanMessageKind::imu_calibration_ack, "imu_calibration_ack"},
+    {CanMessageKind::imu_calibration_read, "imu_calibration_read"},
+    {CanMessageKind::imu_calibration_info, "imu_calibration_info"},
+    {CanMessageKind::imu_calibration_read_data, "imu_calibration_read_data"},
 }};
 
 using detail::name_of;
@@ -144,6 +147,10 @@ std::optional<CanAddress> classify(const CanFrame& f, const CanLayout& layout) n
   if (id == imu + kCanImuCalCommitOffset)
     return CanAddress{CanMessageKind::imu_calibration_commit, ServoId::x, 0};
   if (id == imu + kCanImuCalAckOffset) return CanAddress{CanMessageKind::imu_calibration_ack, ServoId::x, 0};
+  if (id == imu + kCanImuCalReadOffset) return CanAddress{CanMessageKind::imu_calibration_read, ServoId::x, 0};
+  if (id == imu + kCanImuCalInfoOffset) return CanAddress{CanMessageKind::imu_calibration_info, ServoId::x, 0};
+  if (id == imu + kCanImuCalReadDataOffset)
+    return CanAddress{CanMessageKind::imu_calibration_read_data, ServoId::x, 0};
   return std::nullopt;
 }
 
@@ -211,6 +218,28 @@ CanFrame encode_imu_calibration_ack(const ImuCalibrationAck& a, const CanLayout&
   });
 }
 
+CanFrame encode_imu_calibration_read(const ImuCalibrationReadRequest& r, const CanLayout& layout) {
+  if (r.length > kMaxCalibrationChunkBytes) throw std::invalid_argument("ImuCalibrationReadRequest: length must be 0..64");
+  return build(imu_base(layout) + kCanImuCalReadOffset, [&](BeWriter& w) {
+    w.u16(r.offset);
+    w.u8(r.length);
+  });
+}
+
+CanFrame encode_imu_calibration_info(const ImuCalibrationInfo& i, const CanLayout& layout) {
+  return build(imu_base(layout) + kCanImuCalInfoOffset, [&](BeWriter& w) {
+    w.u16(i.stored_bytes);
+    w.u16(i.capacity_bytes);
+    w.u16(i.stored_crc16);
+  });
+}
+
+CanFrame encode_imu_calibration_read_data(const ImuCalibrationData& d, const CanLayout& layout) {
+  CanFrame f = encode_imu_calibration_data(d, layout);
+  f.id = imu_base(layout) + kCanImuCalReadDataOffset;
+  return f;
+}
+
 imucal::Result<ServoReference> decode_servo_reference(const CanFrame& f) {
   if (!usable(f, 5)) return bad_frame<ServoReference>("servo reference needs dlc 5");
   BeReader r(std::span<const std::uint8_t>(f.data.data(), 5));
@@ -256,6 +285,26 @@ imucal::Result<ImuCalibrationAck> decode_imu_calibration_ack(const CanFrame& f) 
   if (!usable(f, 2)) return bad_frame<ImuCalibrationAck>("calibration ack needs dlc 2");
   if (f.data[1] > 4) return bad_frame<ImuCalibrationAck>("unknown ack status");
   return ImuCalibrationAck{f.data[0], static_cast<AckStatus>(f.data[1])};
+}
+
+imucal::Result<ImuCalibrationReadRequest> decode_imu_calibration_read(const CanFrame& f) {
+  if (!usable(f, 3)) return bad_frame<ImuCalibrationReadRequest>("calibration read needs dlc 3");
+  BeReader r(std::span<const std::uint8_t>(f.data.data(), 3));
+  ImuCalibrationReadRequest q;
+  q.offset = r.u16();
+  q.length = r.u8();
+  if (q.length > kMaxCalibrationChunkBytes) return bad_frame<ImuCalibrationReadRequest>("read length above 64");
+  return q;
+}
+
+imucal::Result<ImuCalibrationInfo> decode_imu_calibration_info(const CanFrame& f) {
+  if (!usable(f, 6)) return bad_frame<ImuCalibrationInfo>("calibration info needs dlc 6");
+  BeReader r(std::span<const std::uint8_t>(f.data.data(), 6));
+  ImuCalibrationInfo i;
+  i.stored_bytes = r.u16();
+  i.capacity_bytes = r.u16();
+  i.stored_crc16 = r.u16();
+  return i;
 }
 
 namespace detail {

@@ -41,7 +41,8 @@ constexpr std::array<std::uint8_t, 256> make_length_table() {
                       MessageType::controller_params, MessageType::imu_calibration_commit,
                       MessageType::square_wave_test, MessageType::gateway_info, MessageType::ack,
                       MessageType::gateway_status, MessageType::servo_x_telemetry,
-                      MessageType::servo_y_telemetry, MessageType::imu_data, MessageType::reduced_sample})
+                      MessageType::servo_y_telemetry, MessageType::imu_data, MessageType::reduced_sample,
+                      MessageType::imu_calibration_read})
       if (static_cast<std::uint8_t>(type) == b) t[b] = static_cast<std::uint8_t>(*payload_size(type));
   }
   return t;
@@ -52,6 +53,8 @@ constexpr bool length_plausible(std::uint8_t type, std::size_t len) noexcept {
   if (len > kMaxPayloadBytes) return false;
   if (type == static_cast<std::uint8_t>(MessageType::imu_calibration_chunk))
     return len > 5 && len <= *payload_size(MessageType::imu_calibration_chunk);
+  if (type == static_cast<std::uint8_t>(MessageType::imu_calibration_readback))
+    return len >= 9 && len <= *payload_size(MessageType::imu_calibration_readback);
   return kLengthOfType[type] == 0xFF || kLengthOfType[type] == len;
 }
 
@@ -89,6 +92,22 @@ struct PayloadWriter {
     w.u8(m.transfer_id);
     w.u16(m.total_bytes);
     w.u16(m.blob_crc16);
+  }
+  void operator()(const ImuCalibrationRead& m) const {
+    if (m.length > kMaxCalibrationChunkBytes) throw std::invalid_argument("ImuCalibrationRead: length must be 0..64");
+    w.u8(m.transfer_id);
+    w.u16(m.offset);
+    w.u8(m.length);
+  }
+  void operator()(const ImuCalibrationReadback& m) const {
+    if (m.length > kMaxCalibrationChunkBytes)
+      throw std::invalid_argument("ImuCalibrationReadback: length must be 0..64");
+    w.u8(m.transfer_id);
+    w.u16(m.stored_bytes);
+    w.u16(m.capacity_bytes);
+    w.u16(m.stored_crc16);
+    w.u16(m.offset);
+    w.bytes(std::span<const std::uint8_t>(m.data.data(), m.length));
   }
   void operator()(const SquareWaveTest& m) const {
     w.u8(m.servo_mask);
@@ -246,6 +265,28 @@ imucal::Result<Message> decode_known(MessageType t, LeReader& r) {
       if (m.total_bytes > kMaxCalibrationBlobBytes) return bad_value(t, "blob too large");
       return m;
     }
+    case MessageType::imu_calibration_read: {
+      ImuCalibrationRead m;
+      m.transfer_id = r.u8();
+      m.offset = r.u16();
+      m.length = r.u8();
+      if (m.length > kMaxCalibrationChunkBytes) return bad_value(t, "read length not 0..64");
+      return m;
+    }
+    case MessageType::imu_calibration_readback: {
+      ImuCalibrationReadback m;
+      m.transfer_id = r.u8();
+      m.stored_bytes = r.u16();
+      m.capacity_bytes = r.u16();
+      m.stored_crc16 = r.u16();
+      m.offset = r.u16();
+      const std::size_t n = r.remaining();
+      if (n > kMaxCalibrationChunkBytes) return bad_value(t, "readback length not 0..64");
+      m.length = static_cast<std::uint8_t>(n);
+      const auto data = r.bytes(n);
+      if (n) std::memcpy(m.data.data(), data.data(), n);
+      return m;
+    }
     case MessageType::square_wave_test: {
       SquareWaveTest m;
       m.servo_mask = r.u8();
@@ -382,7 +423,7 @@ imucal::Result<Message> decode_message(const FrameView& frame) {
   const auto type = message_type_from_byte(frame.type);
   if (!type) return fail(Errc::unsupported, "unknown message type " + std::to_string(frame.type));
   const auto expected = payload_size(*type);
-  const bool variable = *type == MessageType::imu_calibration_chunk;
+  const bool variable = *type == MessageType::imu_calibration_chunk || *type == MessageType::imu_calibration_readback;
   if (variable ? frame.payload.size() > *expected : frame.payload.size() != *expected)
     return fail(Errc::invalid_data, std::string(to_string(*type)) + ": payload of " +
                                         std::to_string(frame.payload.size()) + " bytes, expected " +

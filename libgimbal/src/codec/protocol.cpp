@@ -46,7 +46,7 @@ constexpr std::array<std::pair<WatchdogState, std::string_view>, 4> kWatchdogSta
     {WatchdogState::armed, "armed"},
     {WatchdogState::tripped, "tripped"},
 }};
-constexpr std::array<std::pair<MessageType, std::string_view>, 17> kMessageTypes{{
+constexpr std::array<std::pair<MessageType, std::string_view>, 19> kMessageTypes{{
     {MessageType::hello, "hello"},
     {MessageType::link_config, "link_config"},
     {MessageType::watchdog_config, "watchdog_config"},
@@ -56,6 +56,8 @@ constexpr std::array<std::pair<MessageType, std::string_view>, 17> kMessageTypes
     {MessageType::imu_calibration_chunk, "imu_calibration_chunk"},
     {MessageType::imu_calibration_commit, "imu_calibration_commit"},
     {MessageType::square_wave_test, "square_wave_test"},
+    {MessageType::imu_calibration_read, "imu_calibration_read"},
+    {MessageType::imu_calibration_readback, "imu_calibration_readback"},
     {MessageType::gateway_info, "gateway_info"},
     {MessageType::ack, "ack"},
     {MessageType::gateway_status, "gateway_status"},
@@ -120,6 +122,10 @@ MessageType message_type(const Message& m) noexcept {
     MessageType operator()(const WatchdogConfig&) const noexcept { return MessageType::watchdog_config; }
     MessageType operator()(const KeepAlive&) const noexcept { return MessageType::keep_alive; }
     MessageType operator()(const WatchdogStatus&) const noexcept { return MessageType::watchdog_status; }
+    MessageType operator()(const ImuCalibrationRead&) const noexcept { return MessageType::imu_calibration_read; }
+    MessageType operator()(const ImuCalibrationReadback&) const noexcept {
+      return MessageType::imu_calibration_readback;
+    }
   };
   return std::visit(Visitor{}, m);
 }

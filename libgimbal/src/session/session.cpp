@@ -75,6 +75,8 @@ struct Session::Impl {
   std::optional<GatewayInfo> info;
   TelemetryMode mode = TelemetryMode::reduced;
   std::deque<Ack> acks;
+  std::deque<ImuCalibrationReadback> readbacks;
+  std::uint8_t next_read_id = 0;
   std::optional<GatewayStatus> gw_status;
   std::optional<WatchdogStatus> wd_status;
   std::int64_t last_telemetry_ns = 0;
@@ -175,6 +177,9 @@ struct Session::Impl {
           } else if constexpr (std::is_same_v<T, Ack>) {
             acks.push_back(v);
             if (acks.size() > kRecentAcks) acks.pop_front();
+          } else if constexpr (std::is_same_v<T, ImuCalibrationReadback>) {
+            readbacks.push_back(v);
+            if (readbacks.size() > kRecentAcks) readbacks.pop_front();
           } else if constexpr (std::is_same_v<T, WatchdogStatus>) {
             if (reset_fault) return;
             // A trip after this session drove the servos: it stalled past the timeout.
@@ -421,6 +426,32 @@ Result<void> Session::request(const Message& msg) {
   }
   return imucal::fail(Errc::timeout, fmt::format("no ack for {} from the gateway ({} attempts of {} ms)",
                                                  to_string(type), attempts, s.o.request_timeout_ms));
+}
+
+Result<ImuCalibrationReadback> Session::read_imu_calibration(std::uint16_t offset, std::uint8_t length) {
+  Impl& s = *impl_;
+  const int attempts = s.o.retries + 1;
+  for (int a = 0; a < attempts; ++a) {
+    ImuCalibrationRead q;
+    q.transfer_id = s.next_read_id++;
+    q.offset = offset;
+    q.length = length;
+    const std::int64_t deadline = s.clock.now_ns() + s.o.request_timeout_ms * kNsPerMs;
+    if (auto r = s.send(q, deadline); !r) return std::unexpected(r.error());
+    ImuCalibrationReadback back;
+    auto got = s.wait_for(deadline, [&] {
+      for (const auto& b : s.readbacks)
+        if (b.transfer_id == q.transfer_id && b.offset == offset) {
+          back = b;
+          return true;
+        }
+      return false;
+    });
+    if (!got) return std::unexpected(got.error());
+    if (*got) return back;
+  }
+  return imucal::fail(Errc::timeout, fmt::format("no imu_calibration_readback from the gateway ({} attempts of {} ms)",
+                                                 attempts, s.o.request_timeout_ms));
 }
 
 Result<void> Session::pump(std::int64_t deadline_ns, bool until_sample) {

@@ -145,6 +145,15 @@ void Gateway::handle(const FrameView& f) {
             }
           },
           [&](const ImuCalibrationCommit& m) { can_to_imu(encode_imu_calibration_commit(m, can_layout_), f.seq); },
+          [&](const ImuCalibrationRead& m) {
+            ImuCalibrationReadback r;
+            r.transfer_id = m.transfer_id;
+            r.offset = m.offset;
+            pending_read_ = r;
+            can_to_imu(encode_imu_calibration_read({m.offset, m.length}, can_layout_), f.seq);
+            queue(*pending_read_);
+            pending_read_.reset();
+          },
           [&](const SquareWaveTest& m) {
             const bool ok = (m.servo_mask & 3u) != 0 && (m.servo_mask & ~3u) == 0 && m.mode != ControlMode::none &&
                             m.period_end_ms > 0 && m.period_start_ms >= m.period_end_ms && m.total_ms > 0 &&
@@ -267,12 +276,32 @@ void Gateway::can_to_imu(const CanFrame& f, std::uint8_t uart_seq) {
         imu_rx_blob_[d->offset + i] = d->data[i];
     return;
   }
+  if (addr->kind == CanMessageKind::imu_calibration_read) {
+    // The IMU node answers a read with its info, then the bytes asked for.
+    auto q = decode_imu_calibration_read(f);
+    if (!q) return;
+    ImuCalibrationInfo info;
+    info.stored_bytes = static_cast<std::uint16_t>(imu_stored_blob_.size());
+    info.capacity_bytes = o_.imu_calibration_capacity_bytes;
+    info.stored_crc16 = crc16_ccitt_false(imu_stored_blob_);
+    imu_to_gateway(encode_imu_calibration_info(info, can_layout_), uart_seq);
+    const std::size_t end = std::min<std::size_t>(imu_stored_blob_.size(), std::size_t{q->offset} + q->length);
+    for (std::size_t off = q->offset; off < end; off += kCanCalDataBytes) {
+      ImuCalibrationData d;
+      d.offset = static_cast<std::uint16_t>(off);
+      d.length = static_cast<std::uint8_t>(std::min(kCanCalDataBytes, end - off));
+      std::copy_n(imu_stored_blob_.begin() + static_cast<std::ptrdiff_t>(off), d.length, d.data.begin());
+      imu_to_gateway(encode_imu_calibration_read_data(d, can_layout_), uart_seq);
+    }
+    return;
+  }
   if (addr->kind != CanMessageKind::imu_calibration_commit) return;
   auto c = decode_imu_calibration_commit(f);
   if (!c) return;
-  // The IMU node checks size and CRC of what it holds, stores it, and answers on CAN.
+  // The IMU node checks size and CRC of what it holds, stores it, and answers on CAN;
+  // a refused commit leaves the stored calibration as it was.
   ImuCalibrationAck ack{c->transfer_id, AckStatus::bad_value};
-  if (c->total_bytes > 0 && c->total_bytes <= imu_rx_blob_.size()) {
+  if (c->total_bytes > 0 && c->total_bytes <= o_.imu_calibration_capacity_bytes) {
     const std::span<const std::uint8_t> blob(imu_rx_blob_.data(), c->total_bytes);
     if (crc16_ccitt_false(blob) == c->blob_crc16) {
       imu_stored_blob_.assign(blob.begin(), blob.end());
@@ -280,8 +309,34 @@ void Gateway::can_to_imu(const CanFrame& f, std::uint8_t uart_seq) {
     }
   }
   std::fill(imu_rx_blob_.begin(), imu_rx_blob_.end(), 0);
-  if (auto back = decode_imu_calibration_ack(encode_imu_calibration_ack(ack, can_layout_)))
-    reply_ack(MessageType::imu_calibration_commit, uart_seq, back->status);
+  imu_to_gateway(encode_imu_calibration_ack(ack, can_layout_), uart_seq);
+}
+
+void Gateway::imu_to_gateway(const CanFrame& f, std::uint8_t uart_seq) {
+  const auto addr = classify(f, can_layout_);
+  if (!addr) return;
+  switch (addr->kind) {
+    case CanMessageKind::imu_calibration_ack:
+      if (auto back = decode_imu_calibration_ack(f)) reply_ack(MessageType::imu_calibration_commit, uart_seq, back->status);
+      break;
+    case CanMessageKind::imu_calibration_info:
+      if (auto info = decode_imu_calibration_info(f); info && pending_read_) {
+        pending_read_->stored_bytes = info->stored_bytes;
+        pending_read_->capacity_bytes = info->capacity_bytes;
+        pending_read_->stored_crc16 = info->stored_crc16;
+      }
+      break;
+    case CanMessageKind::imu_calibration_read_data:
+      if (auto d = decode_imu_calibration_data(f); d && pending_read_) {
+        ImuCalibrationReadback& r = *pending_read_;
+        if (d->offset < r.offset) break;
+        const std::size_t at = d->offset - r.offset;
+        for (std::size_t i = 0; i < d->length && at + i < kMaxCalibrationChunkBytes; ++i) r.data[at + i] = d->data[i];
+        r.length = static_cast<std::uint8_t>(std::min(kMaxCalibrationChunkBytes, std::max<std::size_t>(r.length, at + d->length)));
+      }
+      break;
+    default: break;
+  }
 }
 
 std::optional<ServoReference> Gateway::square_wave_value(ServoId s, std::int64_t t_ns) {

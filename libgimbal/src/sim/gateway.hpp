@@ -66,6 +66,8 @@ class Gateway {
   // CAN: the gateway's frames to the nodes, and the IMU's answers back.
   void can_to_servo(ServoId s, const CanFrame& f);
   void can_to_imu(const CanFrame& f, std::uint8_t uart_seq);
+  // The IMU node's answers on CAN (ack, read info and data), back to the UART.
+  void imu_to_gateway(const CanFrame& f, std::uint8_t uart_seq);
   std::optional<ServoReference> square_wave_value(ServoId s, std::int64_t t_ns);
   std::uint32_t t_us(std::int64_t t_ns) const { return static_cast<std::uint32_t>((t_ns - epoch_ns_) / 1000); }
   void play_faults(std::int64_t t_ns);
@@ -112,6 +114,8 @@ class Gateway {
   std::vector<std::uint8_t> imu_rx_blob_ = std::vector<std::uint8_t>(kMaxCalibrationBlobBytes, 0);
   std::vector<std::uint8_t> imu_stored_blob_;
   std::optional<std::uint8_t> pending_commit_seq_;
+  // A read being answered: the UART request's transfer id and the answer so far.
+  std::optional<ImuCalibrationReadback> pending_read_;
 
   // UART TX.
   std::uint32_t baud_;

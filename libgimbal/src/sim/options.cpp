@@ -321,6 +321,8 @@ std::optional<std::string> VirtualGimbalOptions::validate() const {
   if (!base_tilt_rad.allFinite() || base_tilt_rad.cwiseAbs().maxCoeff() > 0.5) return "base_tilt_rad must be within ±0.5 rad";
   if (!(std::abs(imu_time_offset_s) <= 0.1)) return "|imu_time_offset_s| must be <= 0.1";
   if (!(std::abs(imu_clock_ppm) <= 10000)) return "|imu_clock_ppm| must be <= 10000";
+  if (imu_calibration_capacity_bytes == 0 || imu_calibration_capacity_bytes > kMaxCalibrationBlobBytes)
+    return "imu_calibration_capacity_bytes must be 1..4096";
   for (double v : {ambient_temp_c, self_heating_c, mpu6050_die_offset_c})
     if (!(std::isfinite(v) && std::abs(v) < 150)) return "temperatures must be finite and within ±150 °C";
   if (!finite_pos(self_heating_time_constant_s)) return "self_heating_time_constant_s must be > 0";
@@ -394,6 +396,7 @@ imucal::Result<VirtualGimbalOptions> VirtualGimbalOptions::from_json(std::string
     }
     r.integer("tx_buffer_bytes", o.tx_buffer_bytes);
     r.integer("rx_buffer_bytes", o.rx_buffer_bytes);
+    r.integer("imu_calibration_capacity_bytes", o.imu_calibration_capacity_bytes);
     r.integer("reference_timeout_ms", o.reference_timeout_ms);
     r.finish();
     if (auto e = o.validate()) return imucal::fail(imucal::Errc::invalid_data, *e, file);
@@ -460,6 +463,7 @@ std::string VirtualGimbalOptions::to_json() const {
       {"telemetry", std::string(gimbal::to_string(telemetry))},
       {"tx_buffer_bytes", tx_buffer_bytes},
       {"rx_buffer_bytes", rx_buffer_bytes},
+      {"imu_calibration_capacity_bytes", imu_calibration_capacity_bytes},
       {"reference_timeout_ms", reference_timeout_ms},
   };
   return j.dump(2) + "\n";
