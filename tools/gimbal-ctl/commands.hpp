@@ -168,5 +168,6 @@ Command add_run_command(CLI::App& parent, Globals& g);
 Command add_chirp_command(CLI::App& parent, Globals& g);
 Command add_monitor_command(CLI::App& parent, Globals& g);
 Command add_stop_command(CLI::App& parent, Globals& g);
+Command add_upload_command(CLI::App& parent, Globals& g);
 
 }  // namespace gimbal_ctl
