@@ -16,7 +16,7 @@ if [[ -z "$cxx" ]]; then echo "fuzz.sh: clang++-16 not found (scripts/install-de
 build=build-fuzz
 cmake -S . -B "$build" -G Ninja -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DGIMBALCAL_BUILD_FUZZERS=ON -DGIMBALCAL_BUILD_TOOLS=OFF -DGIMBALCAL_BUILD_EXAMPLES=OFF \
-  -DGIMBALCAL_BUILD_BENCHMARKS=OFF -DGIMBALCAL_INSTALL=OFF >/dev/null
+  -DGIMBALCAL_BUILD_BENCHMARKS=OFF -DGIMBALCAL_INSTALL=OFF -DGIMBALCAL_BUILD_PYTHON=OFF >/dev/null
 targets=$(cd tests/fuzz && ls *_fuzz.cpp | sed 's/_fuzz.cpp//')
 start=$SECONDS
 cmake --build "$build" --parallel "$(nproc)" --target $(for t in $targets; do printf 'fuzz-%s ' "$t"; done) >"$build/build.log" 2>&1 \

@@ -8,13 +8,15 @@ pkgs=(cmake ninja-build g++ pkgconf
       libeigen3-dev libnlopt-cxx-dev libnlopt-dev nlohmann-json3-dev libfmt-dev libcli11-dev
       libusb-1.0-0-dev linux-libc-dev
       libgtest-dev libgmock-dev libbenchmark-dev
-      gnuplot-nox nettle-dev)  # imucal-fit --report: figures (gnuplot) and SHA-256 of the inputs (nettle)
+      gnuplot-nox nettle-dev  # imucal-fit --report: figures (gnuplot) and SHA-256 of the inputs (nettle)
+      python3 python3-dev pybind11-dev python3-pybind11 python3-numpy)  # the Python package gimbalcal
 if [[ "${1:-}" == "--test" ]]; then
   # octave: loads the Matlab export in tests/imucal/matlab_octave_test.cpp (skipped without it).
   # clang-16 + libclang-rt-16-dev: the libFuzzer build (scripts/fuzz.sh); clang 14 cannot
   # compile libstdc++ 12's <expected>. tmux: drives terminal UIs in tests.
   # chromium: loads the report's index.html headless in tests/cli/report.sh (skipped without it).
-  pkgs+=(python3 octave clang-16 libclang-rt-16-dev tmux chromium)
+  # python3-pytest: the Python package's tests (tests/python, ctest python.pytest).
+  pkgs+=(python3-pytest octave clang-16 libclang-rt-16-dev tmux chromium)
 fi
 
 missing=()

@@ -35,9 +35,11 @@ stage_done "build (GCC, -Werror)"
 ctest --test-dir build --output-on-failure --parallel "$jobs" --timeout 600
 stage_done "ctest"
 
+# The sanitized builds leave the Python package out (-DGIMBALCAL_BUILD_PYTHON=OFF): a plain
+# python3 cannot load an extension built with -fsanitize.
 if [[ $sanitize -eq 1 ]]; then
   scripts/build.sh build-asan -DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-g -O1" -DGIMBALCAL_WERROR=ON -DGIMBALCAL_SANITIZE=ON \
-    -DGIMBALCAL_BUILD_BENCHMARKS=OFF -DGIMBALCAL_BUILD_EXAMPLES=OFF
+    -DGIMBALCAL_BUILD_BENCHMARKS=OFF -DGIMBALCAL_BUILD_EXAMPLES=OFF -DGIMBALCAL_BUILD_PYTHON=OFF
   stage_done "build (ASan+UBSan)"
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     ctest --test-dir build-asan --output-on-failure --parallel "$jobs" --timeout 900 --label-exclude slow
@@ -47,7 +49,7 @@ fi
 if [[ $tsan -eq 1 ]]; then
   # Only what the `threads` tests run: the gimbal unit tests and the two tools of the CLI tests.
   cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-g -O1" -DGIMBALCAL_WERROR=ON \
-    -DGIMBALCAL_SANITIZE=thread -DGIMBALCAL_BUILD_BENCHMARKS=OFF -DGIMBALCAL_BUILD_EXAMPLES=OFF -DGIMBALCAL_INSTALL=OFF >/dev/null
+    -DGIMBALCAL_SANITIZE=thread -DGIMBALCAL_BUILD_BENCHMARKS=OFF -DGIMBALCAL_BUILD_EXAMPLES=OFF -DGIMBALCAL_INSTALL=OFF -DGIMBALCAL_BUILD_PYTHON=OFF >/dev/null
   cmake --build build-tsan --parallel "$jobs" --target gimbal_tests gimbal-ctl gimbal-sim
   stage_done "build (TSan, threaded parts)"
   TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 GIMBALCAL_TEST_SLOW=1 \
