@@ -37,6 +37,7 @@ HarmonicEstimate = _core.HarmonicEstimate
 NoiseCharacterisation = _core.NoiseCharacterisation
 AllanCurve = _core.AllanCurve
 MagFitResult = _core.MagFitResult
+ValidationSummary = _core.ValidationSummary
 
 load_calibration = _core.load_calibration
 parse_calibration = _core.parse_calibration
@@ -170,6 +171,23 @@ def fit_magnetometer(log: LogLike, **options) -> MagFitResult:
     return _core.fit_magnetometer(log, **options)
 
 
+def validate_calibration(calibration: Calibration, log: LogLike, **options):
+    """Mean absolute and RMS error of the calibrated signals against the gimbal's reference
+    on a run, as ``imucal-fit validate`` (options: ``imucal::ValidationOptions``)."""
+    if not isinstance(log, RunLog):
+        log = read_gimbal_run(log)
+    return _core.validate_calibration(calibration, log, **options)
+
+
+def apply_calibration(calibration: Calibration, log: LogLike, **options) -> RunLog:
+    """The run with the calibrated signals in SI next to their references, as ``imucal-fit
+    apply``: columns ``t``, ``x/y_angle_meas``, ``<s>_{x,y,z}_<unit>`` and
+    ``<s>_ref_{x,y,z}_<unit>`` (unit ``rad_s`` or ``m_s2``)."""
+    if not isinstance(log, RunLog):
+        log = read_gimbal_run(log)
+    return _core.apply_calibration(calibration, log, **options)
+
+
 def read_lut_csv(path: PathLike, expected_counts_per_rev: int = 4096) -> EncoderLut:
     """Reads an encoder table (encoder-lut/1 CSV)."""
     return _core.read_lut_csv(_path(path), expected_counts_per_rev)
@@ -196,7 +214,8 @@ __all__ = [
     "standard_columns", "Calibration", "SensorCalibration", "load_calibration", "parse_calibration",
     "truth_comparison_table", "Corrector", "fit", "fit_defaults", "FitSummary", "simulate", "SyntheticRun",
     "static_calibration", "noise", "allan_deviation", "fit_noise_terms", "synthetic_noise", "NoiseCharacterisation",
-    "AllanCurve", "fit_magnetometer", "MagFitResult", "export", "parse_export", "ExportResult", "EncoderLut",
+    "AllanCurve", "fit_magnetometer", "MagFitResult", "validate_calibration", "apply_calibration",
+    "ValidationSummary", "export", "parse_export", "ExportResult", "EncoderLut",
     "EncoderLutEstimate", "HarmonicEstimate", "read_lut_csv", "write_lut_csv", "format_lut_csv",
     "read_lut_c_header", "format_lut_c_header", "estimate_lut", "apply_lut_to_angles", "datasheet_gyro_scale_rad_s",
 ]

@@ -184,17 +184,21 @@ void bind_calibration(py::module_& m) {
       });
 
   m.def("load_calibration", [](const std::filesystem::path& path) { return unwrap(imucal::read_calibration(path)); },
-        py::arg("path"));
+        py::arg("path"),
+        "Reads a calibration JSON (imucal-calibration/1). Raises ParseError naming the JSON path of a bad field, "
+        "FileIOError when unreadable; what the reader assumed is in .notes.");
   m.def("parse_calibration",
         [](const std::string& text, const std::string& name) { return unwrap(imucal::parse_calibration(text, name)); },
-        py::arg("text"), py::arg("name") = "<string>");
-  m.def("truth_comparison_table", &imucal::truth_comparison_table, py::arg("estimate"), py::arg("truth"));
+        py::arg("text"), py::arg("name") = "<string>", "As load_calibration, from JSON text; name is used in messages.");
+  m.def("truth_comparison_table", &imucal::truth_comparison_table, py::arg("estimate"), py::arg("truth"),
+        "Errors of estimate against truth per sensor: scale (ppm), misalignment (mrad), offset, lever arm (mm), tilt.");
 
   py::class_<ImuCorrector>(m, "Corrector",
                            "Applies a calibration to raw samples: calibrated = M @ raw + b (+ the optional "
                            "temperature and g-sensitivity terms), in S, in the sensor's unit.")
       .def(py::init<const Calibration&>(), py::arg("calibration"))
-      .def_static("load", [](const std::filesystem::path& path) { return unwrap(ImuCorrector::load(path)); }, py::arg("path"))
+      .def_static("load", [](const std::filesystem::path& path) { return unwrap(ImuCorrector::load(path)); },
+                  py::arg("path"), "load_calibration(path) and the constructor")
       .def("has", [](const ImuCorrector& c, const std::string& s) { return c.has(slot_of(s)); }, py::arg("sensor"))
       .def("unit", [](const ImuCorrector& c, const std::string& s) { return std::string(c.unit(slot_of(s))); },
            py::arg("sensor"))
@@ -210,7 +214,12 @@ void bind_calibration(py::module_& m) {
       .def("time_offset_s", [](const ImuCorrector& c, const std::string& s) { return c.time_offset_s(slot_of(s)); },
            py::arg("sensor"))
       .def("apply", &apply, py::arg("sensor"), py::arg("raw"), py::arg("temperature_c") = py::none(),
-           py::arg("specific_force") = py::none());
+           py::arg("specific_force") = py::none(),
+           "Calibrated samples of `sensor` (acc1, acc2, gyr1, gyr2, comp) from raw counts `raw` (N x 3 or 3, any "
+           "dtype and strides): M @ raw + b per row, float64 N x 3 (or 3), in S, in unit(sensor) (rad/s, m/s^2, uT "
+           "or normalised). With temperature_c (degC, a number or N values) and/or specific_force (m/s^2 in S, 3 or "
+           "N x 3): M(T) @ raw + b(T) + G @ f. All NaN for a known sensor the calibration lacks; InvalidDataError "
+           "for an unknown name. The same arithmetic as imucal::ImuCorrector::apply, bit for bit.");
 
   py::class_<imucal::ExportResult>(m, "ExportResult", "A calibration in another program's format.")
       .def_readonly("text", &imucal::ExportResult::text, "the file's content")
@@ -242,7 +251,10 @@ void bind_calibration(py::module_& m) {
         check_valid(o.validate());
         return unwrap(imucal::export_calibration(c, target_of(to), o));
       },
-      py::arg("calibration"), py::arg("to"));
+      py::arg("calibration"), py::arg("to"),
+      "The calibration in another program's format: to = kalibr, openvins, px4, ardupilot or csv; options as "
+      "imucal::ExportOptions (input_scale {sensor: SI per count}, accel, gyro, mag, instance, rostopic, "
+      "update_rate_hz). Returns an ExportResult (text, not_representable, represented, frame_rotation).");
   m.def(
       "parse_export",
       [target_of](const std::string& text, const std::string& to, const std::string& name, py::kwargs kw) {
@@ -251,7 +263,8 @@ void bind_calibration(py::module_& m) {
         check_valid(o.validate());
         return unwrap(imucal::parse_export(text, target_of(to), o, name));
       },
-      py::arg("text"), py::arg("to"), py::arg("name") = "<export>");
+      py::arg("text"), py::arg("to"), py::arg("name") = "<export>",
+      "Reads an exported file back into the form of ExportResult.represented.");
 }
 
 }  // namespace gimbalcal_py

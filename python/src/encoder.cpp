@@ -119,7 +119,7 @@ void bind_encoder(py::module_& m) {
         return d;
       });
 
-  m.def("format_lut_csv", &imucal::format_lut_csv, py::arg("lut"));
+  m.def("format_lut_csv", &imucal::format_lut_csv, py::arg("lut"), "The table as encoder-lut/1 CSV text.");
   m.def("write_lut_csv", [](const std::string& p, const EncoderLut& l) { unwrap(imucal::write_lut_csv(p, l)); },
         py::arg("path"), py::arg("lut"));
   m.def("read_lut_csv",
@@ -132,7 +132,8 @@ void bind_encoder(py::module_& m) {
           check_valid(o.validate());
           return imucal::format_lut_c_header(l, o);
         },
-        py::arg("lut"), py::arg("symbol") = "encoder_lut");
+        py::arg("lut"), py::arg("symbol") = "encoder_lut",
+        "The table as a C header for the servo firmware (int16 array, SIZE and CRC16 macros).");
   m.def("read_lut_c_header",
         [](const std::string& p) { return std::make_shared<EncoderLut>(unwrap(imucal::read_lut_c_header(p))); },
         py::arg("path"));
@@ -170,7 +171,10 @@ void bind_encoder(py::module_& m) {
         return unwrap(std::move(r));
       },
       py::arg("t_s"), py::arg("angle_deg"), py::arg("estimator") = "fourier", py::arg("rate_reference_rad_s") = py::none(),
-      py::arg("label") = "");
+      py::arg("label") = "",
+      "The encoder's correction table from one axis of a constant-rate run: t_s (s, increasing), angle_deg (raw "
+      "readings, deg), estimator fourier or seed, optionally a rate reference (rad/s per sample, e.g. a gyro "
+      "about the turning axis) and its label; options as imucal::EncoderLutOptions (harmonics 8, ...).");
   m.def(
       "apply_lut_to_angles",
       [](py::handle angle_deg, const EncoderLut& lut) {
@@ -178,7 +182,8 @@ void bind_encoder(py::module_& m) {
         imucal::apply_lut_to_angles(v, lut);
         return py::array_t<double>(static_cast<py::ssize_t>(v.size()), v.data());
       },
-      py::arg("angle_deg"), py::arg("lut"));
+      py::arg("angle_deg"), py::arg("lut"),
+      "Encoder angles (deg) corrected with the table (a new array; NaN stays NaN).");
   m.def("datasheet_gyro_scale_rad_s", &imucal::datasheet_gyro_scale_rad_s, py::arg("sensor"));
 }
 

@@ -195,7 +195,9 @@ void bind_methods(py::module_& m) {
         py::gil_scoped_release unlocked;
         return imucal::allan_deviation(samples, rate_hz, o);
       },
-      py::arg("samples"), py::arg("rate_hz"));
+      py::arg("samples"), py::arg("rate_hz"),
+      "Overlapping Allan deviation of evenly spaced samples at rate_hz (Hz) at log-spaced tau; options "
+      "points_per_decade (10), max_tau_fraction (0.1), fit_quantisation (True).");
   m.def(
       "fit_noise_terms",
       [](const imucal::AllanCurve& c, py::kwargs kw) {
@@ -204,7 +206,8 @@ void bind_methods(py::module_& m) {
         check_valid(o.validate());
         return imucal::fit_noise_terms(c, o);
       },
-      py::arg("curve"));
+      py::arg("curve"),
+      "Q (unit*s), N (unit/sqrt(Hz)), B (unit), K (unit/sqrt(s)) fitted to an AllanCurve, with 95 % intervals.");
   m.def(
       "noise",
       [](py::handle samples, double rate_hz, const std::string& sensor, const std::string& unit, py::kwargs kw) {
@@ -229,7 +232,9 @@ void bind_methods(py::module_& m) {
         return array_of(imucal::synthetic_noise({white, bias_instability, random_walk, bias}, rate_hz, n, seed));
       },
       py::kw_only(), py::arg("white") = 0.0, py::arg("bias_instability") = 0.0, py::arg("random_walk") = 0.0,
-      py::arg("bias") = 0.0, py::arg("rate_hz"), py::arg("n"), py::arg("seed") = 1);
+      py::arg("bias") = 0.0, py::arg("rate_hz"), py::arg("n"), py::arg("seed") = 1,
+      "n samples at rate_hz of static noise with white density `white` (unit/sqrt(Hz)), bias instability "
+      "(unit), bias random walk (unit/sqrt(s)) and a constant bias: for tests and examples.");
 
   // ------------------------------------------------------------------ magnetometer
   py::class_<imucal::MagFitSummary>(m, "MagFitSummary")

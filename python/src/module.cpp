@@ -75,6 +75,10 @@ void reference_options(imucal::ReferenceOptions& o, py::handle dict) {
 
 }  // namespace gimbalcal_py
 
+namespace gimbalcal_py {
+void bind_validation(py::module_& m);  // validation.cpp
+}  // namespace gimbalcal_py
+
 PYBIND11_MODULE(_core, m) {
   m.doc() = "gimbalcal's C++ core (libimucal); use the gimbalcal package, not this module.";
   using namespace gimbalcal_py;
@@ -83,4 +87,5 @@ PYBIND11_MODULE(_core, m) {
   bind_calibration(m);
   bind_fit(m);
   bind_methods(m);
+  bind_validation(m);
 }
