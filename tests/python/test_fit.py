@@ -91,3 +91,17 @@ def test_log_callback_gets_diagnostics():
     cal = gc.fit([gc.simulate(duration_s=10).log], log=lines.append, sensors=["gyr1"], encoder_harmonics=16)
     assert lines == cal.summary.warnings
     assert lines[0].startswith("encoder x: the run covers only ")
+
+
+def test_validate_matches_imucal_fit_validate(tmp_path, synth_run):
+    log_path, _ = synth_run
+    cal_path = tmp_path / "c.json"
+    gc.fit(log_path).save(cal_path)
+    cli = subprocess.run([tool("imucal-fit"), "validate", str(cal_path), str(log_path)], check=True,
+                         capture_output=True, text=True)
+    header, table = cli.stdout.split("\n", 1)
+    assert header == f"validation run {log_path}: calibrated minus reference"
+    summary = gc.validate_calibration(gc.load_calibration(cal_path), log_path)
+    assert summary.table() == table
+    # The gyro errors are the L3G4200D's noise and the reference's: well below 0.05 rad/s.
+    assert all(0 < v < 0.05 for v in summary.errors["gyr1"]["rms"])

@@ -96,3 +96,46 @@ def test_encoder_table_from_a_constant_rate_run(tmp_path):
     assert "ENCODER_LUT_X_SIZE 4096" in header
     corrected = gc.apply_lut_to_angles(log["x_angle_meas"][:100], lut)
     np.testing.assert_array_equal(corrected, lut.correct_deg(log["x_angle_meas"][:100]))
+
+
+def static_poses(rng, g=9.80665, rate=100.0):
+    """A hand-placed IMU: 10 s initial rest, then 17 poses of 3 s with 1 s moves between.
+    Accelerometer truth upper-triangular (the static fit's gauge), MPU-6050 scale g/8192."""
+    M = np.array([[1.01, 0.004, -0.003], [0, 0.99, 0.006], [0, 0, 1.02]]) * (g / 8192)
+    b = np.array([0.12, -0.08, 0.2])
+    dirs = rng.normal(size=(18, 3))
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    dirs[0] = [0, 0, 1]
+    seg = [np.tile(g * dirs[0], (int(10 * rate), 1))]
+    for a, c in zip(dirs[:-1], dirs[1:]):
+        s = np.linspace(0, 1, int(rate))[:, None]
+        v = (1 - s) * a + s * c + 0.3 * np.sin(np.pi * s) * rng.normal(size=3)
+        v /= np.linalg.norm(v, axis=1)[:, None]
+        seg.append(g * v + 2.0 * np.sin(3 * np.pi * s) * rng.normal(size=3))
+        seg.append(np.tile(g * c, (int(3 * rate), 1)))
+    f = np.vstack(seg)
+    sigma = 0.02  # m/s^2 per sample
+    raw = np.linalg.solve(M, (f - b).T).T + rng.normal(scale=sigma / (g / 8192), size=f.shape)
+    return np.arange(len(raw)) / rate, raw, M, b
+
+
+def test_static_calibration_recovers_an_accelerometer():
+    t, raw, M, b = static_poses(np.random.default_rng(11))
+    cal = gc.static_calibration((t, raw, None))
+    s = cal.summary
+    assert s.usable and s.poses == 18 and not s.gyro_fitted
+    acc = cal.sensors["acc1"]
+    # Pose means of 300 samples: 0.02/sqrt(300) = 1.2e-3 m/s^2, ~1.2e-4 of g; the bounds
+    # are ~8 times that.
+    scale = 9.80665 / 8192
+    assert np.max(np.abs(acc.matrix - M)) / scale < 1e-3
+    assert np.max(np.abs(acc.offset - b)) < 5e-3
+    assert cal.gravity_m_s2 == 9.80665
+
+
+def test_static_calibration_from_a_table_file(tmp_path):
+    t, raw, M, _ = static_poses(np.random.default_rng(12))
+    p = tmp_path / "poses.txt"
+    np.savetxt(p, np.column_stack([t, raw]), header="t ax ay az", comments="# ")
+    cal = gc.static_calibration(p, columns=[0, 1, 2, 3])
+    assert np.max(np.abs(cal.sensors["acc1"].matrix - M)) / (9.80665 / 8192) < 1e-3
