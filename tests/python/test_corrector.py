@@ -34,15 +34,33 @@ def test_apply_1e6_matches_cpp_corrector_bit_for_bit(tmp_path, data_dir, sensor)
     assert np.array_equal(got.view(np.uint64), want.view(np.uint64))
 
 
-def test_temperature_overload_matches_cpp(tmp_path, data_dir):
-    cal_path = data_dir / "sample_calibration.json"
-    raw = raw_samples(10_000)
-    raw.tofile(tmp_path / "in.bin")
-    subprocess.run([reference_tool(), str(cal_path), "gyr1", str(tmp_path / "in.bin"), str(tmp_path / "out.bin"),
-                    "31.5"], check=True)
+def test_temperature_and_g_sensitivity_terms_match_cpp(tmp_path):
+    # The generator's truth carries a degree-1 temperature model and a g-sensitivity.
+    truth = gc.simulate(duration_s=10, gsens_deg_s_g=0.1, temperature_coefficients=True).truth
+    cal_path = tmp_path / "truth.json"
+    truth.save(cal_path)
+    corr = gc.Corrector.load(cal_path)
+    assert corr.has_temperature_model("gyr1") and corr.has_g_sensitivity("gyr1")
+    n = 100_000
+    raw = raw_samples(n)
+    rng = np.random.default_rng(3)
+    temps = rng.uniform(10.0, 45.0, size=n)
+    force = rng.normal(scale=9.81, size=(n, 3))
+    for name, a in (("in", raw), ("temp", temps), ("force", force)):
+        a.tofile(tmp_path / f"{name}.bin")
+    subprocess.run([reference_tool(), str(cal_path), "gyr1"] +
+                   [str(tmp_path / f"{f}.bin") for f in ("in", "out", "temp", "force")], check=True)
     want = np.fromfile(tmp_path / "out.bin", dtype=np.float64).reshape(-1, 3)
-    got = gc.Corrector.load(cal_path).apply("gyr1", raw, temperature_c=31.5)
+    got = corr.apply("gyr1", raw, temperature_c=temps, specific_force=force)
     assert np.array_equal(got.view(np.uint64), want.view(np.uint64))
+    # The terms change the result by their physical size: G·f for |f| ~ 17 m/s^2 and
+    # 0.1 deg/s/g is ~ 3e-3 rad/s; the temperature offsets 0.03 deg/s/degC over +-20 degC.
+    plain = corr.apply("gyr1", raw)
+    assert 1e-4 < np.max(np.abs(got - plain)) < 0.5
+    with pytest.raises(ValueError, match="gyr1 has a temperature model: give temperature_c"):
+        corr.apply("gyr1", raw, specific_force=force)
+    one = corr.apply("gyr1", raw, temperature_c=25.0)
+    assert np.array_equal(one, corr.apply("gyr1", raw, temperature_c=np.full(n, 25.0)))
 
 
 def test_apply_is_m_raw_plus_b_for_any_layout(data_dir):
