@@ -7,7 +7,7 @@
 - read_run_log of a 10-minute 250 Hz log with every standard column (the log of
   bench/run_log_bench.cpp: same columns and resolutions), against the C++ reader alone
   (imucal::read_run_log on the same file in the same process, no conversion): the ratio
-  is the price of the binding (budget: <= 1.10).
+  is the price of the binding (budget: <= 1.10). The two are timed in turn, repeat by repeat.
 """
 
 import argparse
@@ -62,6 +62,20 @@ def ten_minute_log():
                      meta={"rate_hz": "250", "device": "serial:/dev/ttyUSB0@115200"})
 
 
+def medians_interleaved(fns, repeats):
+    """Medians of several functions timed in turn, so that load from other processes on a
+    shared machine falls on all of them alike."""
+    for fn in fns:
+        fn()
+    times = [[] for _ in fns]
+    for _ in range(repeats):
+        for fn, ts in zip(fns, times):
+            t0 = time.perf_counter()
+            fn()
+            ts.append(time.perf_counter() - t0)
+    return [statistics.median(ts) for ts in times]
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=15)
@@ -77,8 +91,8 @@ def main():
         path = os.path.join(d, "ten_minutes.csv")
         gc.write_run_log(path, ten_minute_log())
         size_mb = os.path.getsize(path) / 1e6
-        t_cpp = median_s(lambda: gc._core._read_run_log_only(path), args.repeats)
-        t_py = median_s(lambda: gc.read_run_log(path), args.repeats)
+        t_cpp, t_py = medians_interleaved([lambda: gc._core._read_run_log_only(path), lambda: gc.read_run_log(path)],
+                                          args.repeats)
     print(f"read_run_log 10 min ({size_mb:.1f} MB), C++ reader: median {t_cpp * 1e3:7.1f} ms")
     print(f"read_run_log 10 min, gimbalcal:      median {t_py * 1e3:7.1f} ms")
     print(f"ratio gimbalcal / C++: {t_py / t_cpp:.3f}")

@@ -4,7 +4,8 @@
 # scripts/install-deps.sh installs. -DPython_EXECUTABLE=... picks another.
 set(GIMBALCAL_PYTHON OFF)
 string(TOUPPER "${GIMBALCAL_BUILD_PYTHON}" _py_mode)
-if(_py_mode STREQUAL "AUTO" AND (GIMBALCAL_SANITIZE OR GIMBALCAL_BUILD_FUZZERS))
+# AUTO is off in sanitizer and fuzzer builds and when vendored with add_subdirectory().
+if(_py_mode STREQUAL "AUTO" AND (GIMBALCAL_SANITIZE OR GIMBALCAL_BUILD_FUZZERS OR NOT _gimbalcal_top))
   set(_py_mode OFF)
 endif()
 if(NOT _py_mode STREQUAL "OFF")
