@@ -5,6 +5,7 @@
 #include <pybind11/stl.h>
 
 #include <cmath>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -92,10 +93,22 @@ const Setters<FitOptions>& fit_setters() {
       {"log",
        [](FitOptions& o, py::handle v) {
          if (v.is_none()) return;
-         auto fn = py::reinterpret_borrow<py::function>(v);
+         // The fit runs without the GIL and may copy its options: the callable is shared
+         // by a pointer whose last owner takes the GIL to release it. A Python exception
+         // in the callable is kept and raised after the fit.
+         std::shared_ptr<py::function> fn(new py::function(py::reinterpret_borrow<py::function>(v)),
+                                          [](py::function* f) {
+                                            py::gil_scoped_acquire locked;
+                                            delete f;
+                                          });
          o.log = [fn](std::string_view text) {
            py::gil_scoped_acquire locked;
-           fn(std::string(text));
+           if (PyErr_Occurred()) return;
+           try {
+             (*fn)(std::string(text));
+           } catch (py::error_already_set& e) {
+             e.restore();
+           }
          };
        }},
   };
@@ -174,6 +187,7 @@ py::object fit(const py::list& pylogs, const py::kwargs& kw) {
     }
     if (time_bases.size() == logs.size()) result = imucal::fit_calibration(logs, o);
   }
+  if (PyErr_Occurred()) throw py::error_already_set();  // raised by the log callable
   auto r = unwrap(std::move(result));
   imucal::record_time_bases(r.calibration, time_bases);
   py::object summary = py::cast(std::move(r.summary));

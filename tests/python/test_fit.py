@@ -105,3 +105,11 @@ def test_validate_matches_imucal_fit_validate(tmp_path, synth_run):
     assert summary.table() == table
     # The gyro errors are the L3G4200D's noise and the reference's: well below 0.05 rad/s.
     assert all(0 < v < 0.05 for v in summary.errors["gyr1"]["rms"])
+
+
+def test_an_exception_in_the_log_callable_is_raised_after_the_fit():
+    def boom(line):
+        raise RuntimeError("from the callback: " + line[:10])
+
+    with pytest.raises(RuntimeError, match="from the callback: encoder x"):
+        gc.fit([gc.simulate(duration_s=10).log], log=boom, sensors=["gyr1"], encoder_harmonics=16)
