@@ -21,7 +21,7 @@ from typing import Iterable, NamedTuple, Sequence, Union
 
 import numpy as np
 
-from . import _core
+from . import _core, _errors
 from ._errors import (Error, FileError, FileIOError, FitNotUsableError, InvalidDataError, ParseError,
                       UnsupportedError)
 from ._run_log import LogComment, RunLog, parse_run_log, read_run_log, write_run_log
@@ -69,9 +69,9 @@ def read_gimbal_run(path: PathLike) -> RunLog:
     required, ``t`` strictly increasing, at least one sensor."""
     log = read_run_log(path, required_columns=("t", "x_angle_meas", "y_angle_meas"), require_increasing_time=True)
     if not log.sensors():
-        raise InvalidDataError(
-            f"{_path(path)}: no sensor columns in the header (expected e.g. gyr1_x, gyr1_y, gyr1_z or acc1_x, "
-            "acc1_y, acc1_z; log-format.md)", message="no sensor columns in the header", file=_path(path))
+        message = ("no sensor columns in the header (expected e.g. gyr1_x, gyr1_y, gyr1_z or acc1_x, acc1_y, "
+                   "acc1_z; log-format.md)")
+        raise _errors._from_native("invalid_data", message, _path(path), 0, 0, f"{_path(path)}: {message}")
     return log
 
 

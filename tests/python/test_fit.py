@@ -81,7 +81,9 @@ def test_log_without_sensors_is_invalid_data(tmp_path):
     gc.write_run_log(p, gc.RunLog({"t": [0.0, 0.004], "x_angle_meas": [0, 0], "y_angle_meas": [0, 0]}))
     with pytest.raises(gc.InvalidDataError) as e:
         gc.fit(p)
-    assert e.value.file == str(p) and "no sensor columns in the header" in str(e.value)
+    assert str(e.value) == (f"{p}: no sensor columns in the header (expected e.g. gyr1_x, gyr1_y, gyr1_z or "
+                            "acc1_x, acc1_y, acc1_z; log-format.md)")
+    assert e.value.file == str(p) and isinstance(e.value, gc.FileError)
 
 
 def test_log_callback_gets_diagnostics():
