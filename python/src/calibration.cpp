@@ -37,9 +37,7 @@ struct Rows {
   const char* data = nullptr;
   py::ssize_t n = 0, s0 = 0, s1 = 0;
   bool single = false;
-  const double& at(py::ssize_t i, int j) const {
-    return *reinterpret_cast<const double*>(data + i * s0 + j * s1);
-  }
+  const double& at(py::ssize_t i, int j) const { return *reinterpret_cast<const double*>(data + i * s0 + j * s1); }
 };
 
 Rows rows_of(const py::array_t<double, py::array::forcecast>& a, const char* what) {
@@ -91,13 +89,16 @@ py::array_t<double> apply(const ImuCorrector& c, const std::string& sensor,
     forces = py::array_t<double, py::array::forcecast>::ensure(specific_force);
     if (!forces) throw py::value_error("specific_force: expected an N x 3 array (or 3 values)");
     f = rows_of(forces, "specific_force");
-    if (f.single) f.s0 = 0;
-    else if (f.n != in.n) throw py::value_error("specific_force: expected as many rows as raw");
+    if (f.single)
+      f.s0 = 0;
+    else if (f.n != in.n)
+      throw py::value_error("specific_force: expected as many rows as raw");
   }
   py::gil_scoped_release unlocked;
   for (py::ssize_t i = 0; i < in.n; ++i) {
     const Eigen::Vector3d r(in.at(i, 0), in.at(i, 1), in.at(i, 2));
-    const Eigen::Vector3d fi = have_force ? Eigen::Vector3d(f.at(i, 0), f.at(i, 1), f.at(i, 2)) : Eigen::Vector3d::Zero();
+    const Eigen::Vector3d fi =
+        have_force ? Eigen::Vector3d(f.at(i, 0), f.at(i, 1), f.at(i, 2)) : Eigen::Vector3d::Zero();
     const Eigen::Vector3d v = c.apply(slot, r, tp[i * tstride], fi);
     o[3 * i] = v[0], o[3 * i + 1] = v[1], o[3 * i + 2] = v[2];
   }
@@ -130,18 +131,21 @@ void bind_calibration(py::module_& m) {
       .def_readwrite("model", &SensorCalibration::model, "the model that was fitted (affine, seed1, seed2, ...)")
       .def_property(
           "matrix", [](SensorCalibration& s) -> Eigen::Matrix3d& { return s.map.M; },
-          [](SensorCalibration& s, const Eigen::Matrix3d& M) { s.map.M = M; }, py::return_value_policy::reference_internal,
-          "M (3 x 3), unit per count; a writable view")
+          [](SensorCalibration& s, const Eigen::Matrix3d& M) { s.map.M = M; },
+          py::return_value_policy::reference_internal, "M (3 x 3), unit per count; a writable view")
       .def_property(
           "offset", [](SensorCalibration& s) -> Eigen::Vector3d& { return s.map.b; },
-          [](SensorCalibration& s, const Eigen::Vector3d& b) { s.map.b = b; }, py::return_value_policy::reference_internal,
-          "b (3), in the sensor's unit; a writable view")
+          [](SensorCalibration& s, const Eigen::Vector3d& b) { s.map.b = b; },
+          py::return_value_policy::reference_internal, "b (3), in the sensor's unit; a writable view")
       .def_readwrite("lever_arm_m", &SensorCalibration::lever_arm_m, "position in S, m (accelerometers), or None")
-      .def_readwrite("time_offset_s", &SensorCalibration::time_offset_s, "tau: the sample stamped t was taken at t + tau, s")
-      .def_property_readonly("residual_mean_abs", [](const SensorCalibration& s) { return s.residual.mean_abs; },
-                             "mean absolute residual per axis, in the unit")
-      .def_property_readonly("residual_rms", [](const SensorCalibration& s) { return s.residual.rms; },
-                             "RMS residual per axis, in the unit")
+      .def_readwrite("time_offset_s", &SensorCalibration::time_offset_s,
+                     "tau: the sample stamped t was taken at t + tau, s")
+      .def_property_readonly(
+          "residual_mean_abs", [](const SensorCalibration& s) { return s.residual.mean_abs; },
+          "mean absolute residual per axis, in the unit")
+      .def_property_readonly(
+          "residual_rms", [](const SensorCalibration& s) { return s.residual.rms; },
+          "RMS residual per axis, in the unit")
       .def_readwrite("samples", &SensorCalibration::samples)
       .def_readwrite("extra", &SensorCalibration::extra, "other JSON fields, name -> JSON text (a copy)")
       .def_property_readonly(
@@ -153,8 +157,9 @@ void bind_calibration(py::module_& m) {
       .def_property_readonly(
           "unidentified", [](const SensorCalibration& s) { return extra_json(s.extra, "unidentified", py::list()); },
           "parameters the motion does not determine (their values are not to be trusted)")
-      .def("apply", [](const SensorCalibration& s, const Eigen::Vector3d& raw) { return s.map.apply(raw); },
-           py::arg("raw"), "matrix @ raw + offset for one sample (Corrector.apply for arrays)")
+      .def(
+          "apply", [](const SensorCalibration& s, const Eigen::Vector3d& raw) { return s.map.apply(raw); },
+          py::arg("raw"), "matrix @ raw + offset for one sample (Corrector.apply for arrays)")
       .def("__repr__", [](const SensorCalibration& s) {
         return "<SensorCalibration " + std::string(imucal::to_string(s.kind)) + " " + s.model + " in " + s.unit + ">";
       });
@@ -166,30 +171,39 @@ void bind_calibration(py::module_& m) {
       .def_readwrite("base_tilt_rad", &Calibration::base_tilt_rad, "[about x, about y], rad")
       .def_property_readonly("sensors", &sensors_dict,
                              "name -> SensorCalibration (views into this calibration; set_sensor() adds one)")
-      .def("set_sensor", [](Calibration& c, const std::string& name, const SensorCalibration& s) { c.sensors[name] = s; },
-           py::arg("name"), py::arg("sensor"))
-      .def("remove_sensor", [](Calibration& c, const std::string& name) { c.sensors.erase(name); }, py::arg("name"))
+      .def(
+          "set_sensor",
+          [](Calibration& c, const std::string& name, const SensorCalibration& s) { c.sensors[name] = s; },
+          py::arg("name"), py::arg("sensor"))
+      .def(
+          "remove_sensor", [](Calibration& c, const std::string& name) { c.sensors.erase(name); }, py::arg("name"))
       .def_readwrite("extra", &Calibration::extra, "other top-level JSON fields, name -> JSON text (a copy)")
       .def_readonly("notes", &Calibration::notes, "what the reader assumed or normalised")
-      .def("to_json", [](const Calibration& c) { return imucal::format_calibration(c); },
-           "the calibration JSON text, as imucal-fit writes it")
-      .def("save", [](const Calibration& c, const std::filesystem::path& path) { unwrap(imucal::write_calibration(path, c)); },
-           py::arg("path"), "writes the calibration JSON")
-      .def("table", [](const Calibration& c) { return imucal::calibration_table(c); },
-           "the seed's Table 4.1 layout (lever arm, orientation, offset, scale, error per axis)")
+      .def(
+          "to_json", [](const Calibration& c) { return imucal::format_calibration(c); },
+          "the calibration JSON text, as imucal-fit writes it")
+      .def(
+          "save",
+          [](const Calibration& c, const std::filesystem::path& path) { unwrap(imucal::write_calibration(path, c)); },
+          py::arg("path"), "writes the calibration JSON")
+      .def(
+          "table", [](const Calibration& c) { return imucal::calibration_table(c); },
+          "the seed's Table 4.1 layout (lever arm, orientation, offset, scale, error per axis)")
       .def("__repr__", [](const Calibration& c) {
         std::string s = "<Calibration";
         for (const auto& [k, v] : c.sensors) s += " " + k;
         return s + ">";
       });
 
-  m.def("load_calibration", [](const std::filesystem::path& path) { return unwrap(imucal::read_calibration(path)); },
-        py::arg("path"),
-        "Reads a calibration JSON (imucal-calibration/1). Raises ParseError naming the JSON path of a bad field, "
-        "FileIOError when unreadable; what the reader assumed is in .notes.");
-  m.def("parse_calibration",
-        [](const std::string& text, const std::string& name) { return unwrap(imucal::parse_calibration(text, name)); },
-        py::arg("text"), py::arg("name") = "<string>", "As load_calibration, from JSON text; name is used in messages.");
+  m.def(
+      "load_calibration", [](const std::filesystem::path& path) { return unwrap(imucal::read_calibration(path)); },
+      py::arg("path"),
+      "Reads a calibration JSON (imucal-calibration/1). Raises ParseError naming the JSON path of a bad field, "
+      "FileIOError when unreadable; what the reader assumed is in .notes.");
+  m.def(
+      "parse_calibration",
+      [](const std::string& text, const std::string& name) { return unwrap(imucal::parse_calibration(text, name)); },
+      py::arg("text"), py::arg("name") = "<string>", "As load_calibration, from JSON text; name is used in messages.");
   m.def("truth_comparison_table", &imucal::truth_comparison_table, py::arg("estimate"), py::arg("truth"),
         "Errors of estimate against truth per sensor: scale (ppm), misalignment (mrad), offset, lever arm (mm), tilt.");
 
@@ -197,22 +211,29 @@ void bind_calibration(py::module_& m) {
                            "Applies a calibration to raw samples: calibrated = M @ raw + b (+ the optional "
                            "temperature and g-sensitivity terms), in S, in the sensor's unit.")
       .def(py::init<const Calibration&>(), py::arg("calibration"))
-      .def_static("load", [](const std::filesystem::path& path) { return unwrap(ImuCorrector::load(path)); },
-                  py::arg("path"), "load_calibration(path) and the constructor")
-      .def("has", [](const ImuCorrector& c, const std::string& s) { return c.has(slot_of(s)); }, py::arg("sensor"))
-      .def("unit", [](const ImuCorrector& c, const std::string& s) { return std::string(c.unit(slot_of(s))); },
-           py::arg("sensor"))
-      .def("has_temperature_model",
-           [](const ImuCorrector& c, const std::string& s) { return c.has_temperature_model(slot_of(s)); },
-           py::arg("sensor"))
-      .def("in_temperature_range",
-           [](const ImuCorrector& c, const std::string& s, double t) { return c.in_temperature_range(slot_of(s), t); },
-           py::arg("sensor"), py::arg("temperature_c"))
-      .def("has_g_sensitivity",
-           [](const ImuCorrector& c, const std::string& s) { return c.has_g_sensitivity(slot_of(s)); },
-           py::arg("sensor"))
-      .def("time_offset_s", [](const ImuCorrector& c, const std::string& s) { return c.time_offset_s(slot_of(s)); },
-           py::arg("sensor"))
+      .def_static(
+          "load", [](const std::filesystem::path& path) { return unwrap(ImuCorrector::load(path)); }, py::arg("path"),
+          "load_calibration(path) and the constructor")
+      .def(
+          "has", [](const ImuCorrector& c, const std::string& s) { return c.has(slot_of(s)); }, py::arg("sensor"))
+      .def(
+          "unit", [](const ImuCorrector& c, const std::string& s) { return std::string(c.unit(slot_of(s))); },
+          py::arg("sensor"))
+      .def(
+          "has_temperature_model",
+          [](const ImuCorrector& c, const std::string& s) { return c.has_temperature_model(slot_of(s)); },
+          py::arg("sensor"))
+      .def(
+          "in_temperature_range",
+          [](const ImuCorrector& c, const std::string& s, double t) { return c.in_temperature_range(slot_of(s), t); },
+          py::arg("sensor"), py::arg("temperature_c"))
+      .def(
+          "has_g_sensitivity",
+          [](const ImuCorrector& c, const std::string& s) { return c.has_g_sensitivity(slot_of(s)); },
+          py::arg("sensor"))
+      .def(
+          "time_offset_s", [](const ImuCorrector& c, const std::string& s) { return c.time_offset_s(slot_of(s)); },
+          py::arg("sensor"))
       .def("apply", &apply, py::arg("sensor"), py::arg("raw"), py::arg("temperature_c") = py::none(),
            py::arg("specific_force") = py::none(),
            "Calibrated samples of `sensor` (acc1, acc2, gyr1, gyr2, comp) from raw counts `raw` (N x 3 or 3, any "
@@ -240,7 +261,8 @@ void bind_calibration(py::module_& m) {
   };
   auto target_of = [](const std::string& to) {
     const auto t = imucal::parse_export_target(to);
-    if (!t) throw py::value_error("unknown export target '" + to + "' (expected kalibr, openvins, px4, ardupilot or csv)");
+    if (!t)
+      throw py::value_error("unknown export target '" + to + "' (expected kalibr, openvins, px4, ardupilot or csv)");
     return *t;
   };
   m.def(

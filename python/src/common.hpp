@@ -3,8 +3,8 @@
 // classes of gimbalcal._errors, the conversion of run logs between C++ and the Python
 // RunLog, and keyword-option parsing.
 
-#include <pybind11/pybind11.h>
 #include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
 
 #include <functional>
 #include <map>

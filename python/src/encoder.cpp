@@ -70,12 +70,14 @@ void bind_encoder(py::module_& m) {
       .def_property_readonly("phase_rad", &imucal::HarmonicEstimate::phase_rad);
 
   py::class_<EncoderLut, std::shared_ptr<EncoderLut>>(
-      m, "EncoderLut", "Encoder correction table e(c), counts, indexed by the reading: corrected = reading - e(reading)")
+      m, "EncoderLut",
+      "Encoder correction table e(c), counts, indexed by the reading: corrected = reading - e(reading)")
       .def(py::init<>())
       .def(py::init([](py::handle counts, const std::string& source_run, const std::string& axis,
                        const std::string& estimator, const std::string& rate_reference) {
-             return std::make_shared<EncoderLut>(doubles(counts, "correction_counts"),
-                                                 imucal::EncoderLutProvenance{source_run, axis, estimator, rate_reference});
+             return std::make_shared<EncoderLut>(
+                 doubles(counts, "correction_counts"),
+                 imucal::EncoderLutProvenance{source_run, axis, estimator, rate_reference});
            }),
            py::arg("correction_counts"), py::arg("source_run") = "", py::arg("axis") = "", py::arg("estimator") = "",
            py::arg("rate_reference") = "")
@@ -102,10 +104,14 @@ void bind_encoder(py::module_& m) {
           },
           "round(e(c)), counts: the firmware table (a read-only view)")
       .def("is_identity", &EncoderLut::is_identity)
-      .def("error_deg", [](const EncoderLut& l, py::handle x) { return map_deg(x, [&](double d) { return l.error_deg(d); }); },
-           py::arg("reading_deg"), "e at the reading(s), deg")
-      .def("correct_deg", [](const EncoderLut& l, py::handle x) { return map_deg(x, [&](double d) { return l.correct_deg(d); }); },
-           py::arg("reading_deg"), "reading - e(reading), deg (unwrapped readings stay unwrapped)")
+      .def(
+          "error_deg",
+          [](const EncoderLut& l, py::handle x) { return map_deg(x, [&](double d) { return l.error_deg(d); }); },
+          py::arg("reading_deg"), "e at the reading(s), deg")
+      .def(
+          "correct_deg",
+          [](const EncoderLut& l, py::handle x) { return map_deg(x, [&](double d) { return l.correct_deg(d); }); },
+          py::arg("reading_deg"), "reading - e(reading), deg (unwrapped readings stay unwrapped)")
       .def("harmonics", &EncoderLut::harmonics, py::arg("max_order"))
       .def("peak_to_peak_deg", &EncoderLut::peak_to_peak_deg)
       .def("crc16", &EncoderLut::crc16)
@@ -120,28 +126,33 @@ void bind_encoder(py::module_& m) {
       });
 
   m.def("format_lut_csv", &imucal::format_lut_csv, py::arg("lut"), "The table as encoder-lut/1 CSV text.");
-  m.def("write_lut_csv", [](const std::string& p, const EncoderLut& l) { unwrap(imucal::write_lut_csv(p, l)); },
-        py::arg("path"), py::arg("lut"));
-  m.def("read_lut_csv",
-        [](const std::string& p, int n) { return std::make_shared<EncoderLut>(unwrap(imucal::read_lut_csv(p, n))); },
-        py::arg("path"), py::arg("expected_counts_per_rev") = imucal::kEncoderCountsPerRev);
-  m.def("format_lut_c_header",
-        [](const EncoderLut& l, const std::string& symbol) {
-          imucal::LutHeaderOptions o;
-          o.symbol = symbol;
-          check_valid(o.validate());
-          return imucal::format_lut_c_header(l, o);
-        },
-        py::arg("lut"), py::arg("symbol") = "encoder_lut",
-        "The table as a C header for the servo firmware (int16 array, SIZE and CRC16 macros).");
-  m.def("read_lut_c_header",
-        [](const std::string& p) { return std::make_shared<EncoderLut>(unwrap(imucal::read_lut_c_header(p))); },
-        py::arg("path"));
+  m.def(
+      "write_lut_csv", [](const std::string& p, const EncoderLut& l) { unwrap(imucal::write_lut_csv(p, l)); },
+      py::arg("path"), py::arg("lut"));
+  m.def(
+      "read_lut_csv",
+      [](const std::string& p, int n) { return std::make_shared<EncoderLut>(unwrap(imucal::read_lut_csv(p, n))); },
+      py::arg("path"), py::arg("expected_counts_per_rev") = imucal::kEncoderCountsPerRev);
+  m.def(
+      "format_lut_c_header",
+      [](const EncoderLut& l, const std::string& symbol) {
+        imucal::LutHeaderOptions o;
+        o.symbol = symbol;
+        check_valid(o.validate());
+        return imucal::format_lut_c_header(l, o);
+      },
+      py::arg("lut"), py::arg("symbol") = "encoder_lut",
+      "The table as a C header for the servo firmware (int16 array, SIZE and CRC16 macros).");
+  m.def(
+      "read_lut_c_header",
+      [](const std::string& p) { return std::make_shared<EncoderLut>(unwrap(imucal::read_lut_c_header(p))); },
+      py::arg("path"));
 
   py::class_<imucal::EncoderLutEstimate>(m, "EncoderLutEstimate")
-      .def_property_readonly("estimator",
-                             [](const imucal::EncoderLutEstimate& e) { return std::string(imucal::to_string(e.estimator)); })
-      .def_property_readonly("lut", [](const imucal::EncoderLutEstimate& e) { return std::make_shared<EncoderLut>(e.lut); })
+      .def_property_readonly(
+          "estimator", [](const imucal::EncoderLutEstimate& e) { return std::string(imucal::to_string(e.estimator)); })
+      .def_property_readonly("lut",
+                             [](const imucal::EncoderLutEstimate& e) { return std::make_shared<EncoderLut>(e.lut); })
       .def_readonly("harmonics", &imucal::EncoderLutEstimate::harmonics)
       .def_readonly("model_residual_rms_deg", &imucal::EncoderLutEstimate::model_residual_rms_deg)
       .def_readonly("robust_sigma_deg", &imucal::EncoderLutEstimate::robust_sigma_deg)
@@ -161,7 +172,8 @@ void bind_encoder(py::module_& m) {
         if (!e) throw py::value_error("estimator must be seed or fourier, got '" + estimator + "'");
         const auto t = doubles(t_s, "t_s"), a = doubles(angle_deg, "angle_deg");
         std::optional<imucal::RateReference> ref;
-        if (!rate_reference_rad_s.is_none()) ref = imucal::RateReference{doubles(rate_reference_rad_s, "rate_reference_rad_s"), label};
+        if (!rate_reference_rad_s.is_none())
+          ref = imucal::RateReference{doubles(rate_reference_rad_s, "rate_reference_rad_s"), label};
         imucal::Result<imucal::EncoderLutEstimate> r;
         {
           py::gil_scoped_release unlocked;
@@ -170,8 +182,8 @@ void bind_encoder(py::module_& m) {
         }
         return unwrap(std::move(r));
       },
-      py::arg("t_s"), py::arg("angle_deg"), py::arg("estimator") = "fourier", py::arg("rate_reference_rad_s") = py::none(),
-      py::arg("label") = "",
+      py::arg("t_s"), py::arg("angle_deg"), py::arg("estimator") = "fourier",
+      py::arg("rate_reference_rad_s") = py::none(), py::arg("label") = "",
       "The encoder's correction table from one axis of a constant-rate run: t_s (s, increasing), angle_deg (raw "
       "readings, deg), estimator fourier or seed, optionally a rate reference (rad/s per sample, e.g. a gyro "
       "about the turning axis) and its label; options as imucal::EncoderLutOptions (harmonics 8, ...).");

@@ -194,9 +194,8 @@ py::object fit(const py::list& pylogs, const py::kwargs& kw) {
   const auto& s = py::cast<const imucal::FitSummary&>(summary);
   if (!s.usable()) {
     py::module_::import("gimbalcal._errors")
-        .attr("_raise_fit_not_usable")("the fit is not usable (" + std::string(imucal::to_string(s.termination)) +
-                                           "): " + s.message,
-                                       summary);
+        .attr("_raise_fit_not_usable")(
+            "the fit is not usable (" + std::string(imucal::to_string(s.termination)) + "): " + s.message, summary);
     throw py::error_already_set();  // not reached: the call above raises
   }
   py::object cal = py::cast(std::move(r.calibration));
@@ -230,8 +229,9 @@ void bind_fit(py::module_& m) {
       .def_readonly("encoder_choice", &imucal::FitSummary::encoder_choice)
       .def("brief", &imucal::FitSummary::brief)
       .def("full", &imucal::FitSummary::full)
-      .def("table", [](const imucal::FitSummary& s) { return imucal::fit_table(s); },
-           "the physical parameter table with 1 sigma, as imucal-fit prints it")
+      .def(
+          "table", [](const imucal::FitSummary& s) { return imucal::fit_table(s); },
+          "the physical parameter table with 1 sigma, as imucal-fit prints it")
       .def("encoder_table", [](const imucal::FitSummary& s) { return imucal::encoder_harmonics_table(s); })
       .def("model_comparison_table", [](const imucal::FitSummary& s) { return imucal::model_comparison_table(s); })
       .def("magnetometer_text",
@@ -242,14 +242,14 @@ void bind_fit(py::module_& m) {
 
   static const Setters<imucal::SyntheticOptions> synth = {
       {"rate_hz", sfield(&imucal::SyntheticOptions::rate_hz)},
-      {"duration_s",
-       [](auto& o, py::handle v) { o.schedule = imucal::multi_rate_schedule(py::cast<double>(v)); }},
+      {"duration_s", [](auto& o, py::handle v) { o.schedule = imucal::multi_rate_schedule(py::cast<double>(v)); }},
       {"schedule",
        [](auto& o, py::handle v) {
          o.schedule.clear();
          for (auto seg : v) {
            const auto t = py::cast<std::vector<double>>(seg);
-           if (t.size() != 3) throw py::value_error("schedule: expected (duration_s, outer_rate_deg_s, inner_rate_deg_s) entries");
+           if (t.size() != 3)
+             throw py::value_error("schedule: expected (duration_s, outer_rate_deg_s, inner_rate_deg_s) entries");
            o.schedule.push_back({t[0], t[1], t[2]});
          }
        }},
@@ -271,50 +271,50 @@ void bind_fit(py::module_& m) {
       {"glitch_counts", sfield(&imucal::SyntheticOptions::glitch_counts)},
       {"seed", sfield(&imucal::SyntheticOptions::seed)},
   };
-  m.def(
-      "simulate",
-      [](py::kwargs kw) {
-        // imucal-synth's choices for what SyntheticOptions does not hold: the sensor
-        // truth per truth_seed (default seed), encoder errors of encoder_error_deg at the
-        // phases 0.3 and 1.7 rad, one time offset for every sensor, the optional terms.
-        py::dict own;
-        py::dict rest;
-        for (auto item : kw) {
-          const auto k = py::cast<std::string>(item.first);
-          if (k == "truth_seed" || k == "encoder_error_deg" || k == "time_offset_s" || k == "mag" ||
-              k == "gsens_deg_s_g" || k == "size_effect_m" || k == "temperature_coefficients")
-            own[item.first] = item.second;
-          else
-            rest[item.first] = item.second;
-        }
-        imucal::SyntheticOptions o;
-        apply_options(o, synth, rest, "simulate");
-        auto get = [&](const char* k, auto fallback) {
-          return own.contains(k) ? py::cast<decltype(fallback)>(own[k]) : fallback;
-        };
-        const auto truth_seed = get("truth_seed", std::uint64_t{0});
-        const auto seed = truth_seed ? truth_seed : o.seed;
-        o.sensors = imucal::default_imu_truth(seed);
-        if (!get("mag", true)) o.sensors.erase("comp");
-        const double enc = get("encoder_error_deg", 0.0);
-        if (enc > 0) {
-          o.encoder_x = imucal::realistic_encoder(enc, 0.3);
-          o.encoder_y = imucal::realistic_encoder(enc, 1.7);
-        }
-        const double tau = get("time_offset_s", 0.0);
-        for (auto& [name, s] : o.sensors) s.time_offset_s = tau;
-        imucal::add_example_terms(o.sensors,
-                                  {.gsens_deg_s_g = get("gsens_deg_s_g", 0.0), .size_effect_m = get("size_effect_m", 0.0),
-                                   .temperature = get("temperature_coefficients", false), .reference_c = 25.0},
-                                  seed);
-        check_valid(o.validate());
-        imucal::SyntheticRun run;
-        {
-          py::gil_scoped_release unlocked;
-          run = imucal::generate_synthetic_run(o);
-        }
-        return py::make_tuple(python_log(std::move(run.log)), py::cast(std::move(run.truth)));
-      });
+  m.def("simulate", [](py::kwargs kw) {
+    // imucal-synth's choices for what SyntheticOptions does not hold: the sensor
+    // truth per truth_seed (default seed), encoder errors of encoder_error_deg at the
+    // phases 0.3 and 1.7 rad, one time offset for every sensor, the optional terms.
+    py::dict own;
+    py::dict rest;
+    for (auto item : kw) {
+      const auto k = py::cast<std::string>(item.first);
+      if (k == "truth_seed" || k == "encoder_error_deg" || k == "time_offset_s" || k == "mag" || k == "gsens_deg_s_g" ||
+          k == "size_effect_m" || k == "temperature_coefficients")
+        own[item.first] = item.second;
+      else
+        rest[item.first] = item.second;
+    }
+    imucal::SyntheticOptions o;
+    apply_options(o, synth, rest, "simulate");
+    auto get = [&](const char* k, auto fallback) {
+      return own.contains(k) ? py::cast<decltype(fallback)>(own[k]) : fallback;
+    };
+    const auto truth_seed = get("truth_seed", std::uint64_t{0});
+    const auto seed = truth_seed ? truth_seed : o.seed;
+    o.sensors = imucal::default_imu_truth(seed);
+    if (!get("mag", true)) o.sensors.erase("comp");
+    const double enc = get("encoder_error_deg", 0.0);
+    if (enc > 0) {
+      o.encoder_x = imucal::realistic_encoder(enc, 0.3);
+      o.encoder_y = imucal::realistic_encoder(enc, 1.7);
+    }
+    const double tau = get("time_offset_s", 0.0);
+    for (auto& [name, s] : o.sensors) s.time_offset_s = tau;
+    imucal::add_example_terms(o.sensors,
+                              {.gsens_deg_s_g = get("gsens_deg_s_g", 0.0),
+                               .size_effect_m = get("size_effect_m", 0.0),
+                               .temperature = get("temperature_coefficients", false),
+                               .reference_c = 25.0},
+                              seed);
+    check_valid(o.validate());
+    imucal::SyntheticRun run;
+    {
+      py::gil_scoped_release unlocked;
+      run = imucal::generate_synthetic_run(o);
+    }
+    return py::make_tuple(python_log(std::move(run.log)), py::cast(std::move(run.truth)));
+  });
 }
 
 }  // namespace gimbalcal_py

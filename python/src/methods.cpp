@@ -53,8 +53,9 @@ const Setters<imucal::AllanOptions>& allan_setters() {
 void bind_methods(py::module_& m) {
   // ------------------------------------------------------------------ static
   py::class_<imucal::StaticCalibrationSummary>(m, "StaticCalibrationSummary")
-      .def_property_readonly("termination",
-                             [](const imucal::StaticCalibrationSummary& s) { return std::string(imucal::to_string(s.termination)); })
+      .def_property_readonly(
+          "termination",
+          [](const imucal::StaticCalibrationSummary& s) { return std::string(imucal::to_string(s.termination)); })
       .def_readonly("message", &imucal::StaticCalibrationSummary::message)
       .def_readonly("warnings", &imucal::StaticCalibrationSummary::warnings)
       .def_property_readonly("usable", &imucal::StaticCalibrationSummary::usable)
@@ -133,7 +134,8 @@ void bind_methods(py::module_& m) {
         c.time_scale_s = time_scale_s;
         if (!columns.is_none()) {
           const auto v = py::cast<std::vector<int>>(columns);
-          if (v.size() != 4 && v.size() != 7) throw py::value_error("columns: expected t,x,y,z[,x,y,z] (4 or 7 indices)");
+          if (v.size() != 4 && v.size() != 7)
+            throw py::value_error("columns: expected t,x,y,z[,x,y,z] (4 or 7 indices)");
           c.time = v[0];
           for (int i = 0; i < 3; ++i) c.accel[i] = v[1 + i];
           for (int i = 0; i < 3; ++i) c.gyro[i] = v.size() == 7 ? v[4 + i] : -1;
@@ -151,11 +153,12 @@ void bind_methods(py::module_& m) {
 
   // ------------------------------------------------------------------ noise
   py::class_<imucal::AllanCurve>(m, "AllanCurve", "Overlapping Allan deviation at log-spaced tau")
-      .def_property_readonly("tau_s", [](const imucal::AllanCurve& c) { return array_of(c.tau_s); }, "tau, s")
-      .def_property_readonly("adev", [](const imucal::AllanCurve& c) { return array_of(c.adev); },
-                             "Allan deviation, in the samples' unit")
-      .def_property_readonly("rel_err", [](const imucal::AllanCurve& c) { return array_of(c.rel_err); },
-                             "1-sigma relative error of adev");
+      .def_property_readonly(
+          "tau_s", [](const imucal::AllanCurve& c) { return array_of(c.tau_s); }, "tau, s")
+      .def_property_readonly(
+          "adev", [](const imucal::AllanCurve& c) { return array_of(c.adev); }, "Allan deviation, in the samples' unit")
+      .def_property_readonly(
+          "rel_err", [](const imucal::AllanCurve& c) { return array_of(c.rel_err); }, "1-sigma relative error of adev");
   py::class_<imucal::NoiseTerm>(m, "NoiseTerm", "A fitted term with its 95 % interval")
       .def_readonly("value", &imucal::NoiseTerm::value)
       .def_readonly("ci95_low", &imucal::NoiseTerm::ci95_low)
@@ -238,8 +241,8 @@ void bind_methods(py::module_& m) {
 
   // ------------------------------------------------------------------ magnetometer
   py::class_<imucal::MagFitSummary>(m, "MagFitSummary")
-      .def_property_readonly("termination",
-                             [](const imucal::MagFitSummary& s) { return std::string(imucal::to_string(s.termination)); })
+      .def_property_readonly(
+          "termination", [](const imucal::MagFitSummary& s) { return std::string(imucal::to_string(s.termination)); })
       .def_readonly("message", &imucal::MagFitSummary::message)
       .def_readonly("warnings", &imucal::MagFitSummary::warnings)
       .def_property_readonly("usable", &imucal::MagFitSummary::usable)

@@ -14,18 +14,30 @@ namespace {
 
 const char* code_name(imucal::Errc c) {
   switch (c) {
-    case imucal::Errc::ok: return "ok";
-    case imucal::Errc::io_error: return "io_error";
-    case imucal::Errc::parse_error: return "parse_error";
-    case imucal::Errc::invalid_data: return "invalid_data";
-    case imucal::Errc::unsupported: return "unsupported";
-    case imucal::Errc::timeout: return "timeout";
-    case imucal::Errc::link_lost: return "link_lost";
-    case imucal::Errc::crc_error: return "crc_error";
-    case imucal::Errc::device_nack: return "device_nack";
-    case imucal::Errc::unavailable: return "unavailable";
-    case imucal::Errc::busy: return "busy";
-    case imucal::Errc::cancelled: return "cancelled";
+    case imucal::Errc::ok:
+      return "ok";
+    case imucal::Errc::io_error:
+      return "io_error";
+    case imucal::Errc::parse_error:
+      return "parse_error";
+    case imucal::Errc::invalid_data:
+      return "invalid_data";
+    case imucal::Errc::unsupported:
+      return "unsupported";
+    case imucal::Errc::timeout:
+      return "timeout";
+    case imucal::Errc::link_lost:
+      return "link_lost";
+    case imucal::Errc::crc_error:
+      return "crc_error";
+    case imucal::Errc::device_nack:
+      return "device_nack";
+    case imucal::Errc::unavailable:
+      return "unavailable";
+    case imucal::Errc::busy:
+      return "busy";
+    case imucal::Errc::cancelled:
+      return "cancelled";
   }
   return "unknown";
 }

@@ -69,7 +69,8 @@ imucal::RunLog native_log(py::handle pylog) {
     log.set(name, std::move(v));
   }
   py::dict meta = pylog.attr("meta");
-  for (auto item : meta) log.metadata.emplace_back(py::cast<std::string>(item.first), py::cast<std::string>(item.second));
+  for (auto item : meta)
+    log.metadata.emplace_back(py::cast<std::string>(item.first), py::cast<std::string>(item.second));
   for (auto c : py::list(pylog.attr("row_comments"))) {
     const auto t = py::reinterpret_borrow<py::tuple>(c);
     if (t.size() != 3) throw py::value_error("row_comments: expected (row, key, value) entries");
@@ -127,9 +128,8 @@ void bind_run_log(py::module_& m) {
     unwrap(std::move(r));
   });
   m.def("format_run_log", [](py::handle log) { return imucal::format_run_log(native_log(log)); });
-  m.def("write_matlab", [](const std::string& path, py::handle log) {
-    unwrap(imucal::write_matlab(path, native_log(log)));
-  });
+  m.def("write_matlab",
+        [](const std::string& path, py::handle log) { unwrap(imucal::write_matlab(path, native_log(log))); });
   m.def("standard_columns", [] {
     std::vector<std::string> out;
     for (auto c : imucal::standard_columns()) out.emplace_back(c);
@@ -140,10 +140,10 @@ void bind_run_log(py::module_& m) {
   m.def("known_sensors", [] {
     py::list out;
     for (const auto& s : imucal::known_sensors())
-      out.append(py::make_tuple(std::string(s.name), std::string(imucal::to_string(s.kind)),
-                                py::make_tuple(std::string(s.columns[0]), std::string(s.columns[1]),
-                                               std::string(s.columns[2])),
-                                std::string(s.part)));
+      out.append(py::make_tuple(
+          std::string(s.name), std::string(imucal::to_string(s.kind)),
+          py::make_tuple(std::string(s.columns[0]), std::string(s.columns[1]), std::string(s.columns[2])),
+          std::string(s.part)));
     return out;
   });
 }

@@ -42,20 +42,21 @@ void bind_validation(py::module_& m) {
   py::class_<imucal::ValidationSummary>(m, "ValidationSummary")
       .def_readonly("rows", &imucal::ValidationSummary::rows)
       .def_readonly("warnings", &imucal::ValidationSummary::warnings)
-      .def_property_readonly("errors",
-                             [](const imucal::ValidationSummary& s) {
-                               py::dict d;
-                               for (const auto& [name, e] : s.sensors) {
-                                 py::dict x;
-                                 x["unit"] = e.unit;
-                                 x["mean_abs"] = std::vector<double>(e.errors.mean_abs.data(), e.errors.mean_abs.data() + 3);
-                                 x["rms"] = std::vector<double>(e.errors.rms.data(), e.errors.rms.data() + 3);
-                                 x["samples"] = e.samples;
-                                 d[py::str(name)] = x;
-                               }
-                               return d;
-                             },
-                             "per sensor: unit, mean_abs and rms per axis, samples")
+      .def_property_readonly(
+          "errors",
+          [](const imucal::ValidationSummary& s) {
+            py::dict d;
+            for (const auto& [name, e] : s.sensors) {
+              py::dict x;
+              x["unit"] = e.unit;
+              x["mean_abs"] = std::vector<double>(e.errors.mean_abs.data(), e.errors.mean_abs.data() + 3);
+              x["rms"] = std::vector<double>(e.errors.rms.data(), e.errors.rms.data() + 3);
+              x["samples"] = e.samples;
+              d[py::str(name)] = x;
+            }
+            return d;
+          },
+          "per sensor: unit, mean_abs and rms per axis, samples")
       .def("table", &imucal::ValidationSummary::table);
   m.def(
       "validate_calibration",
