@@ -1,0 +1,35 @@
+# Decides GIMBALCAL_PYTHON (whether python/ is built) from GIMBALCAL_BUILD_PYTHON and
+# finds the interpreter and pybind11. Debian's /usr/bin/python3 is preferred over a
+# python3 earlier on PATH (pyenv, a venv): its pybind11 and NumPy are the packages
+# scripts/install-deps.sh installs. -DPython_EXECUTABLE=... picks another.
+set(GIMBALCAL_PYTHON OFF)
+string(TOUPPER "${GIMBALCAL_BUILD_PYTHON}" _py_mode)
+# AUTO is off in sanitizer and fuzzer builds and when vendored with add_subdirectory().
+if(_py_mode STREQUAL "AUTO" AND (GIMBALCAL_SANITIZE OR GIMBALCAL_BUILD_FUZZERS OR NOT _gimbalcal_top))
+  set(_py_mode OFF)
+endif()
+if(NOT _py_mode STREQUAL "OFF")
+  if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python interpreter of the gimbalcal package")
+  endif()
+  set(PYBIND11_FINDPYTHON ON)
+  if(_py_mode STREQUAL "AUTO")
+    find_package(Python 3.9 QUIET COMPONENTS Interpreter Development.Module)
+    if(Python_FOUND)
+      find_package(pybind11 2.10 CONFIG QUIET)
+    endif()
+    if(Python_FOUND AND pybind11_FOUND)
+      set(GIMBALCAL_PYTHON ON)
+    else()
+      message(STATUS "gimbalcal Python package: off (pybind11 or the Python headers not found; "
+                     "scripts/install-deps.sh installs them)")
+    endif()
+  else()
+    find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
+    find_package(pybind11 2.10 CONFIG REQUIRED)
+    set(GIMBALCAL_PYTHON ON)
+  endif()
+  if(GIMBALCAL_PYTHON AND (GIMBALCAL_SANITIZE OR GIMBALCAL_BUILD_FUZZERS))
+    message(WARNING "GIMBALCAL_BUILD_PYTHON=ON with sanitizers: a plain python3 cannot load the module")
+  endif()
+endif()
