@@ -4,6 +4,8 @@
 
 #include <cstdio>
 #include <fstream>
+#include <imucal/ferraris.hpp>
+#include <sstream>
 
 #include "cli.hpp"
 #include "commands.hpp"
@@ -11,7 +13,18 @@
 namespace imucal_fit {
 
 imucal::Result<imucal::Calibration> read_calibration_file(const std::string& path, const std::string& who) {
-  auto cal = imucal::read_calibration(path);
+  // imucal's calibration-info JSON (its "cal_type" key): converted to ours, with a note.
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream text;
+  text << in.rdbuf();
+  imucal::Result<imucal::Calibration> cal = std::unexpected(imucal::Error{});
+  if (in && imucal::looks_like_imucal_json(text.str())) {
+    auto info = imucal::parse_imucal_json(text.str(), path);
+    if (!info) return std::unexpected(info.error());
+    cal = imucal::calibration_from_imucal(*info);
+  } else {
+    cal = imucal::read_calibration(path);
+  }
   if (cal)
     for (const auto& note : cal->notes) fmt::print(stderr, "{}: {}: note: {}\n", who, path, note);
   return cal;

@@ -24,6 +24,7 @@ Command add_mag_command(CLI::App& parent);
 Command add_noise_command(CLI::App& parent);
 Command add_export_command(CLI::App& parent);
 Command add_convert_command(CLI::App& parent);
+Command add_ferraris_command(CLI::App& parent);
 
 // --map NEW=OLD[*K|/K],… for another logger's columns, on every subcommand that
 // reads run logs (log_input.cpp); log_options() carries it to the reader.

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <imucal/calibration.hpp>
 #include <imucal/export_formats.hpp>
+#include <imucal/ferraris.hpp>
 #include <imucal/output_file.hpp>
 #include <memory>
 #include <string>
@@ -29,6 +30,26 @@ struct Args {
   imucal::ExportOptions options;
   bool strict = false, quiet = false;
 };
+
+// imucal's calibration-info JSON (FerrarisCalibrationInfo.to_json's keys), from the
+// imucal form a Ferraris calibration carries; imucal's load_calibration_info reads it.
+int export_imucal(const Args& a, const imucal::Calibration& cal) {
+  auto info = imucal::imucal_form(cal);
+  if (!info) {
+    fmt::print(stderr, "imucal-fit: export to imucal: {}\n", info.error().what());
+    return cli::kRuntimeFailure;
+  }
+  const std::string text = imucal::format_imucal_json(*info);
+  if (a.output == "-") {
+    std::fputs(text.c_str(), stdout);
+  } else if (auto w = imucal::write_text_file(a.output, text); !w) {
+    fmt::print(stderr, "imucal-fit: {}\n", w.error().what());
+    return cli::kRuntimeFailure;
+  } else if (!a.quiet) {
+    fmt::print(stderr, "imucal-fit: wrote {} (imucal)\n", a.output);
+  }
+  return cli::kOk;
+}
 
 int run_export(Args a) {
   if (const int rc = cli::check_outputs("imucal-fit", {a.output}); rc != cli::kOk) return rc;
@@ -54,6 +75,7 @@ int run_export(Args a) {
     fmt::print(stderr, "imucal-fit: {}\n", why);
     return cli::kUsage;
   }
+  if (a.target == "imucal") return export_imucal(a, *cal);
   const auto target = *imucal::parse_export_target(a.target);
   auto r = imucal::export_calibration(*cal, target, a.options);
   if (!r) {
@@ -88,9 +110,9 @@ Command add_export_command(CLI::App& parent) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--to", a->target,
                   "kalibr (imu.yaml, scale-misalignment), openvins (kalibr_imu_chain.yaml), px4 (QGC .params), "
-                  "ardupilot (.param), csv (the whole model)")
+                  "ardupilot (.param), csv (the whole model), imucal (a Ferraris calibration as imucal's JSON)")
       ->required()
-      ->check(CLI::IsMember({"kalibr", "openvins", "px4", "ardupilot", "csv"}));
+      ->check(CLI::IsMember({"kalibr", "openvins", "px4", "ardupilot", "csv", "imucal"}));
   cmd->add_option("-o,--output", a->output, "Output file ('-': stdout)")->capture_default_str();
   cmd->add_option("--accel", a->options.accel, "Accelerometer to export (default acc1, else the first)");
   cmd->add_option("--gyro", a->options.gyro, "Gyroscope to export (default gyr2 — the MPU-6050 with acc1 — else the first)");

@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
       imucal_fit::add_noise_command(app),
       imucal_fit::add_export_command(app),
       imucal_fit::add_convert_command(app),
+      imucal_fit::add_ferraris_command(app),
   };
   for (const auto& c : commands)
     if (c.app->get_name() != "export") imucal_fit::add_map_option(*c.app);

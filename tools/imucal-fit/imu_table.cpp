@@ -1,0 +1,136 @@
+#include "imu_table.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+
+namespace imucal_fit {
+
+namespace {
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> out(1);
+  for (char c : line) {
+    if (c == ',')
+      out.emplace_back();
+    else if (c != '\r' && c != '"')
+      out.back().push_back(c);
+  }
+  for (auto& f : out) {
+    while (!f.empty() && f.front() == ' ') f.erase(f.begin());
+    while (!f.empty() && f.back() == ' ') f.pop_back();
+  }
+  return out;
+}
+
+bool number(const std::string& s, double& v) {
+  const char* b = s.data();
+  const char* e = b + s.size();
+  if (b != e && *b == '+') ++b;
+  auto [p, ec] = std::from_chars(b, e, v);
+  return ec == std::errc() && p == e;
+}
+
+}  // namespace
+
+bool is_named_imu_table(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::string line;
+  if (!std::getline(f, line) || line.rfind("# format: gimbal-log/", 0) == 0) return false;
+  while (f && (line.empty() || line[0] == '#')) std::getline(f, line);
+  const auto h = split(line);
+  const auto has = [&](std::string_view n) { return std::find(h.begin(), h.end(), n) != h.end(); };
+  return has("acc_x") && has("gyr_x");
+}
+
+imucal::Result<NamedImuTable> read_named_imu_table(const std::string& path, double rate_hz,
+                                                   const std::vector<int>& columns) {
+  using imucal::Errc;
+  using imucal::fail;
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return fail(Errc::io_error, "cannot open", path);
+  std::string line;
+  std::size_t line_no = 0;
+  while (std::getline(f, line)) {
+    ++line_no;
+    if (!line.empty() && line != "\r" && line[0] != '#') break;
+  }
+  const auto header = split(line);
+  const auto find = [&](std::string_view name) {
+    for (std::size_t i = 0; i < header.size(); ++i)
+      if (header[i] == name) return static_cast<int>(i);
+    return -1;
+  };
+  std::array<int, 3> acc{}, gyr{};
+  int t = find("t"), index = 0;
+  if (!columns.empty()) {
+    if (columns.size() != 7) return fail(Errc::invalid_data, "--columns takes 7 indices: t,ax,ay,az,gx,gy,gz", path);
+    t = columns[0];
+    index = columns[0];
+    for (int i = 0; i < 3; ++i) acc[static_cast<std::size_t>(i)] = columns[static_cast<std::size_t>(1 + i)];
+    for (int i = 0; i < 3; ++i) gyr[static_cast<std::size_t>(i)] = columns[static_cast<std::size_t>(4 + i)];
+    if (header[static_cast<std::size_t>(std::max(t, 0))] != "t") t = -1;
+  } else {
+    for (int i = 0; i < 3; ++i) {
+      acc[static_cast<std::size_t>(i)] = find(fmt::format("acc_{}", "xyz"[i]));
+      gyr[static_cast<std::size_t>(i)] = find(fmt::format("gyr_{}", "xyz"[i]));
+      if (acc[static_cast<std::size_t>(i)] < 0 || gyr[static_cast<std::size_t>(i)] < 0)
+        return fail(Errc::invalid_data,
+                    fmt::format("the header has no {} column (expected acc_x, acc_y, acc_z, gyr_x, gyr_y, gyr_z, or "
+                                "give --columns)",
+                                acc[static_cast<std::size_t>(i)] < 0 ? fmt::format("acc_{}", "xyz"[i])
+                                                                     : fmt::format("gyr_{}", "xyz"[i])),
+                    path, line_no);
+    }
+    if (t >= 0) index = t;
+  }
+  const int part = find("part");
+  if (t < 0 && !(rate_hz > 0))
+    return fail(Errc::invalid_data,
+                fmt::format("no t column: give the sampling rate (--rate-hz) for the sample index '{}'",
+                            header[static_cast<std::size_t>(index)]),
+                path, line_no);
+  NamedImuTable out;
+  out.has_t = t >= 0;
+  out.index_name = header[static_cast<std::size_t>(index)];
+  int max_col = std::max({index, part});
+  for (int i = 0; i < 3; ++i)
+    max_col = std::max({max_col, acc[static_cast<std::size_t>(i)], gyr[static_cast<std::size_t>(i)]});
+  double first_index = 0;
+  while (std::getline(f, line)) {
+    ++line_no;
+    if (line.empty() || line == "\r" || line[0] == '#') continue;
+    const auto fields = split(line);
+    if (static_cast<int>(fields.size()) <= max_col)
+      return fail(Errc::parse_error, fmt::format("{} fields, the header has {}", fields.size(), header.size()), path,
+                  line_no);
+    double idx = 0;
+    Eigen::Vector3d a, g;
+    const auto get = [&](int col, double& v) {
+      if (!number(fields[static_cast<std::size_t>(col)], v) || !std::isfinite(v))
+        return false;
+      return true;
+    };
+    bool ok = get(index, idx);
+    for (int i = 0; i < 3 && ok; ++i)
+      ok = get(acc[static_cast<std::size_t>(i)], a[i]) && get(gyr[static_cast<std::size_t>(i)], g[i]);
+    if (!ok) return fail(Errc::parse_error, "a field is not a finite number", path, line_no);
+    if (out.series.size() == 0) first_index = idx;
+    const double ts = out.has_t ? idx : (idx - first_index) / rate_hz;
+    if (!out.series.t_s.empty() && !(ts > out.series.t_s.back()))
+      return fail(Errc::invalid_data, fmt::format("'{}' does not increase", out.index_name), path, line_no);
+    out.series.t_s.push_back(ts);
+    out.series.accel_counts.push_back(a);
+    out.series.gyro_counts.push_back(g);
+    out.index_text.push_back(fields[static_cast<std::size_t>(index)]);
+    if (part >= 0) out.labels.push_back(fields[static_cast<std::size_t>(part)]);
+  }
+  if (out.series.size() < 2) return fail(Errc::invalid_data, "fewer than 2 samples", path);
+  return out;
+}
+
+}  // namespace imucal_fit
