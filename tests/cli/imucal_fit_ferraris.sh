@@ -59,6 +59,13 @@ expect_text "with a note on the conversion" "$tmp/err.txt" "note: imucal Ferrari
 compare "$tmp/applied2.csv" >/dev/null
 check "imucal's JSON applied reproduces imucal's output to 1e-9" 0 $?
 
+# validate reads imucal's JSON too (a gimbal run of another IMU: only that it is read and applied).
+"$bin/imucal-synth" -o "$tmp/run.csv" --duration-s 10 --seed 5 2>/dev/null
+"$bin/imucal-fit" validate "$tmp/exported.json" "$tmp/run.csv" >"$tmp/out.txt" 2>"$tmp/err.txt"
+check "validate reads imucal's JSON" 0 $?
+expect_text "validate notes the conversion" "$tmp/err.txt" "note: imucal Ferraris calibration converted"
+expect_text "validate compares the gyro in rad/s" "$tmp/out.txt" "^gyr1 +x .* rad/s"
+
 # A label column (imucal's `part`) gives the same calibration as the section list.
 awk -F, -v OFS=, 'NR == 1 { print $0, "part"; next }
   { n = $1; p = "" }

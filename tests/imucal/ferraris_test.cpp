@@ -10,6 +10,8 @@
 #include <imucal/ferraris.hpp>
 #include <imucal/sensor_terms.hpp>
 #include <numbers>
+#include <random>
+#include <algorithm>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -249,6 +251,95 @@ TEST(FerrarisSynthetic, RecoversKnownParameters) {
   EXPECT_NEAR(a[0], g, 1e-12);
   EXPECT_NEAR(w[0], -90.0 * std::numbers::pi / 180.0, 1e-12);
   EXPECT_NEAR(w.tail<2>().norm(), 0.0, 1e-12);
+}
+
+}  // namespace
+
+namespace {
+
+// A noisy 100 Hz session of imucal's model with a known truth, holds of 60 s joined by
+// flips: the detector finds the planted sections and the closed form recovers the truth
+// to what the noise allows.
+TEST(FerrarisSynthetic, FindsTheSectionsAndRecoversTheTruthUnderNoise) {
+  using namespace imucal;
+  const double g = 9.81, rate = 100.0, acc_sigma = 0.02, gyr_sigma = 0.05;  // m/s^2, deg/s per sample
+  auto unit_rows = [](Eigen::Matrix3d m) {
+    for (int i = 0; i < 3; ++i) m.row(i).normalize();
+    return m;
+  };
+  const Eigen::Matrix3d K_a = Eigen::Vector3d(1.02, 0.97, 1.005).asDiagonal();
+  const Eigen::Matrix3d R_a = unit_rows((Eigen::Matrix3d() << 1, 0.01, -0.02, 0.005, 1, 0.015, -0.01, 0.02, 1).finished());
+  const Eigen::Vector3d b_a(0.3, -0.2, 0.5);
+  const Eigen::Matrix3d K_g = Eigen::Vector3d(0.95, 1.03, 1.01).asDiagonal();
+  const Eigen::Matrix3d R_g = unit_rows((Eigen::Matrix3d() << 1, -0.01, 0.02, 0.01, 1, -0.005, 0.003, 0.02, 1).finished());
+  const Eigen::Vector3d b_g(-0.6, 0.35, 0.1);
+  const Eigen::Matrix3d K_ga = (Eigen::Matrix3d() << 4e-4, -5e-4, 1e-4, 3e-4, 5e-4, 6e-4, 1e-4, -9e-5, 2e-4).finished();
+  std::mt19937 rng(11);
+  std::normal_distribution<double> na(0.0, acc_sigma), ng(0.0, gyr_sigma);
+  ImuSeries s;
+  FerrarisSections planted;
+  auto push = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& w) {
+    s.t_s.push_back(static_cast<double>(s.size()) / rate);
+    s.accel_counts.push_back(K_a * R_a * a + b_a + Eigen::Vector3d(na(rng), na(rng), na(rng)));
+    s.gyro_counts.push_back(K_g * R_g * w + K_ga * a + b_g + Eigen::Vector3d(ng(rng), ng(rng), ng(rng)));
+  };
+  auto hold = [&](int section, const Eigen::Vector3d& a, double seconds) {
+    const std::size_t b = s.size();
+    for (int k = 0; k < static_cast<int>(seconds * rate); ++k) push(a, Eigen::Vector3d::Zero());
+    if (section >= 0) planted[static_cast<std::size_t>(section)].push_back({b, s.size()});
+  };
+  auto flip = [&](const Eigen::Vector3d& from, const Eigen::Vector3d& to) {  // 4 s, a physical turn
+    const double angle = std::acos(std::clamp(from.normalized().dot(to.normalized()), -1.0, 1.0));
+    Eigen::Vector3d axis = from.cross(to);
+    axis = axis.norm() < 1e-9 ? from.unitOrthogonal() : axis.normalized();
+    for (int k = 0; k < 400; ++k)  // gravity in the sensor turns by +angle: the sensor by −angle
+      push(Eigen::AngleAxisd(angle * (k + 0.5) / 400, axis) * from, -axis * angle / 4.0 * 180.0 / std::numbers::pi);
+  };
+  Eigen::Vector3d last = g * Eigen::Vector3d::UnitZ();
+  for (int i = 0; i < 3; ++i) {
+    const Eigen::Vector3d up = g * Eigen::Vector3d::Unit(i);
+    if (i > 0) flip(last, up);
+    hold(2 * i, up, 60);
+    const std::size_t b = s.size();
+    for (int k = 0; k < 800; ++k) push(up, -45.0 * Eigen::Vector3d::Unit(i));  // −360 deg in 8 s
+    planted[static_cast<std::size_t>(6 + i)].push_back({b, s.size()});
+    hold(-1, up, 10);
+    flip(up, -up);
+    hold(2 * i + 1, -up, 60);
+    last = -up;
+  }
+  FerrarisOptions o;
+  o.rate_hz = rate;
+  auto found = find_ferraris_sections(s, o);
+  ASSERT_TRUE(found) << found.error().what();
+  for (std::size_t p = 0; p < 6; ++p) {  // inside the planted hold, most of it
+    ASSERT_EQ((*found)[p].size(), 1u);
+    EXPECT_GE((*found)[p][0].begin, planted[p][0].begin) << kFerrarisSectionNames[p];
+    EXPECT_LE((*found)[p][0].end, planted[p][0].end) << kFerrarisSectionNames[p];
+    EXPECT_GT((*found)[p][0].size(), 5500u) << kFerrarisSectionNames[p];
+  }
+  for (std::size_t r = 6; r < 9; ++r) {  // the turn and at most the variance window's 1 s either side
+    const auto& f = (*found)[r][0];
+    EXPECT_LE(f.begin, planted[r][0].begin) << kFerrarisSectionNames[r];
+    EXPECT_GE(f.end, planted[r][0].end) << kFerrarisSectionNames[r];
+    EXPECT_LE(f.size(), planted[r][0].size() + 200) << kFerrarisSectionNames[r];
+  }
+  auto res = calibrate_ferraris(s, *found, o);
+  ASSERT_TRUE(res) << res.error().what();
+  // Tolerances at about 6 sigma of the noise: a pose mean of ≥ 5500 samples has
+  // sigma 0.02/sqrt(5500) = 2.7e-4 m/s^2, so K_a and R_a (a difference of two means over
+  // 2g) 2e-5 and b_a 2e-4; a turn sums ≤ 1000 samples of 0.05 deg/s over the rate:
+  // 0.016 deg of 360, 4.4e-5, so K_g and R_g 3e-4; b_g a mean of 33000 samples,
+  // 0.05/sqrt(33000) = 2.8e-4 deg/s, so 1.7e-3; K_ga two gyro means over 2g:
+  // 0.05/sqrt(5500)·sqrt(2)/19.6 = 4.8e-5, so 3e-4.
+  const Eigen::Matrix3d dKa = res->info.K_a - K_a, dRa = res->info.R_a - R_a;
+  EXPECT_LT(dKa.cwiseAbs().maxCoeff(), 1.2e-4) << dKa;
+  EXPECT_LT(dRa.cwiseAbs().maxCoeff(), 1.2e-4) << dRa;
+  EXPECT_LT((res->info.b_a - b_a).cwiseAbs().maxCoeff(), 1.2e-3);
+  EXPECT_LT((res->info.K_g - K_g).cwiseAbs().maxCoeff(), 3e-4) << res->info.K_g;
+  EXPECT_LT((res->info.R_g - R_g).cwiseAbs().maxCoeff(), 3e-4) << res->info.R_g;
+  EXPECT_LT((res->info.b_g - b_g).cwiseAbs().maxCoeff(), 1.7e-3) << res->info.b_g.transpose();
+  EXPECT_LT((res->info.K_ga - K_ga).cwiseAbs().maxCoeff(), 3e-4) << res->info.K_ga;
 }
 
 }  // namespace
