@@ -59,6 +59,11 @@ expect_text "with a note on the conversion" "$tmp/err.txt" "note: imucal Ferrari
 compare "$tmp/applied2.csv" >/dev/null
 check "imucal's JSON applied reproduces imucal's output to 1e-9" 0 $?
 
+# Only a Ferraris calibration has an imucal form.
+"$bin/imucal-fit" export "$(dirname "$0")/../data/sample_calibration.json" --to imucal >/dev/null 2>"$tmp/err.txt"
+check "export --to imucal refuses another calibration" 1 $?
+expect_text "saying why" "$tmp/err.txt" "export to imucal: the calibration has no imucal form"
+
 # validate reads imucal's JSON too (a gimbal run of another IMU: only that it is read and applied).
 "$bin/imucal-synth" -o "$tmp/run.csv" --duration-s 10 --seed 5 2>/dev/null
 "$bin/imucal-fit" validate "$tmp/exported.json" "$tmp/run.csv" >"$tmp/out.txt" 2>"$tmp/err.txt"
