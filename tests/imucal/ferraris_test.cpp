@@ -149,6 +149,20 @@ TEST_F(ImucalExample, ImucalJsonRoundTripsAndConverts) {
   EXPECT_TRUE(looks_like_imucal_json(text));
   EXPECT_NE(text.find("\"_format_version\": \"2.0.0\""), std::string::npos);
   EXPECT_NE(text.find("\"cal_type\": \"Ferraris\""), std::string::npos);
+  // Exactly the keys of imucal's to_json (dataclass fields in order, then cal_type and
+  // _format_version; calibration_info.py _to_list_dict): its from_json passes the rest
+  // to FerrarisCalibrationInfo(**fields), which refuses any other key.
+  std::size_t at = 0, keys = 0;
+  for (const char* k : {"acc_unit", "gyr_unit", "from_acc_unit", "from_gyr_unit", "comment", "K_a", "R_a", "b_a", "K_g",
+                        "R_g", "K_ga", "b_g", "cal_type", "_format_version"}) {
+    const std::size_t p = text.find("\n    \"" + std::string(k) + "\": ");
+    ASSERT_NE(p, std::string::npos) << k;
+    EXPECT_GT(p, at) << k << " out of imucal's order";
+    at = p;
+  }
+  for (std::size_t p = text.find("\n    \""); p != std::string::npos; p = text.find("\n    \"", p + 1)) ++keys;
+  EXPECT_EQ(keys, 14u);
+  EXPECT_NE(text.find("\"comment\": null"), std::string::npos);
   auto back = parse_imucal_json(text, "mem");
   ASSERT_TRUE(back) << back.error().what();
   EXPECT_TRUE(back->K_ga.isApprox(r->info.K_ga, 1e-15));
