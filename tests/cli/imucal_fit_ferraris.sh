@@ -89,6 +89,17 @@ check "ferraris finds the sections" 0 $?
 expect_text "it says what it found" "$tmp/err.txt" "z_rot  samples \[[0-9]+, [0-9]+\) \([0-9.]+ s\), angle 359\.[0-9] deg about z"
 expect_text "and that it found them" "$tmp/err.txt" "sections: found automatically"
 
+# A table without a header: --columns t,ax,ay,az,gx,gy,gz (here imucal's order).
+tail -n +2 "$session" >"$tmp/headerless.csv"
+"$bin/imucal-fit" ferraris "$tmp/headerless.csv" --columns 0,4,5,6,1,2,3 --rate-hz 102.4 \
+  --sections "$data/example_ferraris_session_list.json" -q -o "$tmp/cal_hl.json" >/dev/null
+check "ferraris on a headerless table with --columns" 0 $?
+"$bin/imucal-fit" apply "$tmp/cal_hl.json" "$tmp/headerless.csv" --columns 0,4,5,6,1,2,3 --rate-hz 102.4 -q \
+  -o "$tmp/applied_hl.csv"
+check "apply on it" 0 $?
+cmp -s <(tail -n +2 "$tmp/applied_hl.csv") <(tail -n +2 "$tmp/applied.csv")
+check "the same numbers as with the header" 0 $?
+
 # Without a t column and without --rate-hz: refused, naming the option.
 "$bin/imucal-fit" ferraris "$session" --sections "$data/example_ferraris_session_list.json" -o "$tmp/x.json" 2>"$tmp/err.txt"
 check "no t column and no rate" 1 $?

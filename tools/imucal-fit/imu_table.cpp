@@ -60,6 +60,14 @@ imucal::Result<NamedImuTable> read_named_imu_table(const std::string& path, doub
     if (!line.empty() && line != "\r" && line[0] != '#') break;
   }
   const auto header = split(line);
+  double unused = 0;
+  // A table without a header: only with --columns, and its first line is data.
+  const bool headerless = !header.empty() && number(header[0], unused);
+  if (headerless && columns.empty())
+    return fail(Errc::invalid_data,
+                "no header line (expected column names acc_x, acc_y, acc_z, gyr_x, gyr_y, gyr_z, or give --columns)",
+                path, line_no);
+  std::string first_line = headerless ? line : std::string();
   const auto find = [&](std::string_view name) {
     for (std::size_t i = 0; i < header.size(); ++i)
       if (header[i] == name) return static_cast<int>(i);
@@ -73,7 +81,12 @@ imucal::Result<NamedImuTable> read_named_imu_table(const std::string& path, doub
     index = columns[0];
     for (int i = 0; i < 3; ++i) acc[static_cast<std::size_t>(i)] = columns[static_cast<std::size_t>(1 + i)];
     for (int i = 0; i < 3; ++i) gyr[static_cast<std::size_t>(i)] = columns[static_cast<std::size_t>(4 + i)];
-    if (header[static_cast<std::size_t>(std::max(t, 0))] != "t") t = -1;
+    if (headerless || t < 0 || static_cast<std::size_t>(t) >= header.size() || header[static_cast<std::size_t>(t)] != "t")
+      t = -1;
+    for (int c : columns)
+      if (c < 0 || (!headerless && static_cast<std::size_t>(c) >= header.size()))
+        return fail(Errc::invalid_data, fmt::format("--columns: no column {} (the header has {})", c, header.size()),
+                    path, line_no);
   } else {
     for (int i = 0; i < 3; ++i) {
       acc[static_cast<std::size_t>(i)] = find(fmt::format("acc_{}", "xyz"[i]));
@@ -88,21 +101,26 @@ imucal::Result<NamedImuTable> read_named_imu_table(const std::string& path, doub
     }
     if (t >= 0) index = t;
   }
-  const int part = find("part");
+  const int part = headerless ? -1 : find("part");
   if (t < 0 && !(rate_hz > 0))
     return fail(Errc::invalid_data,
                 fmt::format("no t column: give the sampling rate (--rate-hz) for the sample index '{}'",
-                            header[static_cast<std::size_t>(index)]),
+                            headerless ? std::string("index") : header[static_cast<std::size_t>(index)]),
                 path, line_no);
   NamedImuTable out;
   out.has_t = t >= 0;
-  out.index_name = header[static_cast<std::size_t>(index)];
+  out.index_name = headerless ? std::string("index") : header[static_cast<std::size_t>(index)];
   int max_col = std::max({index, part});
   for (int i = 0; i < 3; ++i)
     max_col = std::max({max_col, acc[static_cast<std::size_t>(i)], gyr[static_cast<std::size_t>(i)]});
   double first_index = 0;
-  while (std::getline(f, line)) {
-    ++line_no;
+  while (!first_line.empty() || std::getline(f, line)) {
+    if (!first_line.empty()) {
+      line = std::move(first_line);
+      first_line.clear();
+    } else {
+      ++line_no;
+    }
     if (line.empty() || line == "\r" || line[0] == '#') continue;
     const auto fields = split(line);
     if (static_cast<int>(fields.size()) <= max_col)
