@@ -102,15 +102,7 @@ int apply_to_table(const Args& a, const imucal::Calibration& cal) {
     }
     text += "\n";
   }
-  if (a.output == "-") {
-    std::fputs(text.c_str(), stdout);
-  } else if (auto w = imucal::write_text_file(a.output, text); !w) {
-    fmt::print(stderr, "imucal-fit: {}\n", w.error().what());
-    return cli::kRuntimeFailure;
-  } else if (!a.quiet) {
-    fmt::print(stderr, "imucal-fit: wrote {} ({} rows of IMU samples)\n", a.output, t->series.size());
-  }
-  return cli::kOk;
+  return write_text_output(a.output, text, a.quiet, fmt::format("{} rows of IMU samples", t->series.size()));
 }
 
 int run_apply(const Args& a) {

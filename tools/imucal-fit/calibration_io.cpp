@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <fstream>
 #include <imucal/ferraris.hpp>
+#include <imucal/output_file.hpp>
 #include <sstream>
 
 #include "cli.hpp"
@@ -74,6 +75,19 @@ int output_calibration(const std::string& command, const imucal::Calibration& ca
     std::fputs(imucal::format_calibration(cal).c_str(), stdout);
   else
     std::fputs(text.c_str(), stdout);
+  return cli::kOk;
+}
+
+int write_text_output(const std::string& output, const std::string& text, bool quiet, const std::string& what) {
+  if (output == "-") {
+    std::fputs(text.c_str(), stdout);
+    return cli::kOk;
+  }
+  if (auto w = imucal::write_text_file(output, text); !w) {
+    fmt::print(stderr, "imucal-fit: {}\n", w.error().what());
+    return cli::kRuntimeFailure;
+  }
+  if (!quiet) fmt::print(stderr, "imucal-fit: wrote {} ({})\n", output, what);
   return cli::kOk;
 }
 

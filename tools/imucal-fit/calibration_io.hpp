@@ -30,4 +30,8 @@ imucal::TableColumns table_columns(const std::vector<int>& columns, double time_
 int output_calibration(const std::string& command, const imucal::Calibration& cal, const std::string& output,
                        const std::string& format, bool quiet, const std::string& text);
 
+// `text` to stdout for output "-", else into the file, saying "imucal-fit: wrote
+// OUTPUT (WHAT)" unless `quiet`. cli::kOk, or cli::kRuntimeFailure with the reason printed.
+int write_text_output(const std::string& output, const std::string& text, bool quiet, const std::string& what);
+
 }  // namespace imucal_fit

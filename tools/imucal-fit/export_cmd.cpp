@@ -39,16 +39,7 @@ int export_imucal(const Args& a, const imucal::Calibration& cal) {
     fmt::print(stderr, "imucal-fit: export to imucal: {}\n", info.error().what());
     return cli::kRuntimeFailure;
   }
-  const std::string text = imucal::format_imucal_json(*info);
-  if (a.output == "-") {
-    std::fputs(text.c_str(), stdout);
-  } else if (auto w = imucal::write_text_file(a.output, text); !w) {
-    fmt::print(stderr, "imucal-fit: {}\n", w.error().what());
-    return cli::kRuntimeFailure;
-  } else if (!a.quiet) {
-    fmt::print(stderr, "imucal-fit: wrote {} (imucal)\n", a.output);
-  }
-  return cli::kOk;
+  return write_text_output(a.output, imucal::format_imucal_json(*info), a.quiet, "imucal");
 }
 
 int run_export(Args a) {
@@ -88,16 +79,7 @@ int run_export(Args a) {
     fmt::print(stderr, "imucal-fit: --strict: {} cannot hold the whole calibration; nothing written\n", a.target);
     return kNotRepresentable;
   }
-  if (a.output == "-") {
-    std::fputs(r->text.c_str(), stdout);
-  } else {
-    if (auto w = imucal::write_text_file(a.output, r->text); !w) {
-      fmt::print(stderr, "imucal-fit: {}\n", w.error().what());
-      return cli::kRuntimeFailure;
-    }
-    if (!a.quiet) fmt::print(stderr, "imucal-fit: wrote {} ({})\n", a.output, a.target);
-  }
-  return cli::kOk;
+  return write_text_output(a.output, r->text, a.quiet, a.target);
 }
 
 }  // namespace
