@@ -5,11 +5,51 @@
 
 #include <imucal/calibration.hpp>
 #include <imucal/kinematics.hpp>
+#include <imucal/mag_free.hpp>
 #include <imucal/run_log.hpp>
 #include <imucal/synthetic.hpp>
+#include <cstdio>
 #include <string>
 
 #include "cli.hpp"
+
+namespace {
+
+// --hand-waved: a magnetometer turned by hand (no gimbal), as a foreign logger's CSV
+// (t, mag counts, accelerometer m/s²) with its truth as a calibration JSON.
+int write_hand_waved(const std::string& out, const std::string& truth_out, const imucal::HandWavedOptions& o,
+                     double rate_hz) {
+  const imucal::HandWavedRun run = imucal::synthesize_hand_waved(o);
+  std::string text = "t,mag_x,mag_y,mag_z,acc_x,acc_y,acc_z\n";
+  for (std::size_t i = 0; i < run.mag.size(); ++i)
+    text += fmt::format("{:.4f},{},{},{},{:.4f},{:.4f},{:.4f}\n", static_cast<double>(i) / rate_hz, run.mag[i].x(),
+                        run.mag[i].y(), run.mag[i].z(), run.accel[i].x(), run.accel[i].y(), run.accel[i].z());
+  std::FILE* f = std::fopen(out.c_str(), "w");
+  if (!f || std::fwrite(text.data(), 1, text.size(), f) != text.size() || std::fclose(f) != 0) {
+    fmt::print(stderr, "imucal-synth: {}: cannot write\n", out);
+    return cli::kRuntimeFailure;
+  }
+  if (!truth_out.empty()) {
+    // Truth into the accelerometer's axes: x = R·S⁻¹·(y/gain − hard iron), in uT.
+    imucal::Calibration truth;
+    imucal::SensorCalibration& c = truth.sensors["comp"];
+    c.kind = imucal::SensorKind::mag;
+    c.unit = "uT";
+    c.model = "ellipsoid";
+    c.map.M = run.mag_to_accel * run.soft_iron.inverse() / o.gain_counts_per_uT;
+    c.map.b = -c.map.M * (o.gain_counts_per_uT * run.hard_iron_uT);
+    c.samples = run.mag.size();
+    if (auto w = imucal::write_calibration(truth_out, truth); !w) {
+      fmt::print(stderr, "imucal-synth: {}\n", w.error().what());
+      return cli::kRuntimeFailure;
+    }
+  }
+  fmt::print(stderr, "imucal-synth: wrote {} ({} hand-waved samples over {:.0f} % of the sphere, field {} uT)\n", out,
+             run.mag.size(), 100 * o.coverage, o.field_uT);
+  return cli::kOk;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"imucal-synth: generate a synthetic gimbal run with known sensor parameters"};
@@ -22,6 +62,8 @@ int main(int argc, char** argv) {
   bool no_mag = false, temp_coefficients = false;
   double gsens_deg_s_g = 0, size_effect_mm = 0, temperature_c = 25, self_heating_c = 0, self_heating_s = 60;
   double speed_ripple_deg = 0;
+  bool hand_waved = false;
+  imucal::HandWavedOptions hw;
   app.add_option("-o,--output", out, "Run log to write (gimbal-log/1 CSV)")->required();
   app.add_option("--truth-out", truth_out, "Write the true parameters here (calibration JSON)");
   app.add_option("--matlab", matlab, "Also write the run as a Matlab/Octave .m script");
@@ -67,14 +109,29 @@ int main(int argc, char** argv) {
   app.add_option("--self-heating-s", self_heating_s, "Time constant tau of the warming, s")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  app.add_flag("--hand-waved", hand_waved,
+               "Instead of a gimbal run: a magnetometer turned by hand (HMC5883L, hard iron 30 uT, soft iron 5 %), "
+               "as CSV t,mag_x,mag_y,mag_z,acc_x,acc_y,acc_z (counts, m/s^2), for `imucal-fit mag --free`");
+  app.add_option("--samples", hw.samples, "--hand-waved: number of samples")->capture_default_str()->check(CLI::Range(1, 100000000));
+  app.add_option("--coverage", hw.coverage, "--hand-waved: share of the sphere the field directions cover")
+      ->capture_default_str()
+      ->check(CLI::Range(0.01, 1.0));
+  app.add_option("--mount-deg", hw.mag_to_accel_deg,
+                 "--hand-waved: rotation of the magnetometer's axes against the accelerometer's, deg")
+      ->capture_default_str();
   app.footer(
       "Examples:\n"
       "  imucal-synth -o run.csv --truth-out truth.json\n"
       "  imucal-synth -o run.csv --duration-s 600 --seed 7 --encoder-error-deg 2\n"
       "  imucal-synth -o run2.csv --seed 8 --truth-seed 7   # the same IMU, another run\n"
+      "  imucal-synth --hand-waved -o waved.csv --truth-out truth.json --coverage 0.6\n"
       "  imucal-synth -o warm.csv --seed 9 --truth-seed 7 --temp-coefficients --temperature-c 35 --self-heating-c 2\n\n" +
       cli::exit_codes_help(false, false));
   if (const int rc = cli::parse(app, argc, argv); rc >= 0) return rc;
+  if (hand_waved) {
+    hw.seed = seed;
+    return write_hand_waved(out, truth_out, hw, rate_hz);
+  }
 
   imucal::SyntheticOptions o;
   o.seed = seed;
