@@ -5,6 +5,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <imucal/export_formats.hpp>
 #include <imucal/kinematics.hpp>
 #include <imucal/mag_free.hpp>
 
@@ -229,3 +230,101 @@ TEST(MagTable, RunLogColumnsAndImuDataIndex) {
 }
 
 }  // namespace
+
+// ---------------------------------------------------------------------------------
+// The free result in the autopilots' files, read back the way the autopilot computes
+// (docs/exports.md): PX4 x = S·(u − OFF), u in gauss; ArduPilot x = S·(u + OFS), u in
+// milligauss; u = k·raw with the driver's k = 1/10.9 µT per count.
+namespace {
+
+double param(const std::string& text, const std::string& key, char sep) {
+  const auto at = text.find("\t" + key + sep) != std::string::npos ? text.find("\t" + key + sep) + 1
+                                                                     : text.find("\n" + key + sep) + 1;
+  EXPECT_NE(at, 0u) << key;
+  return at == 0 ? std::nan("") : std::stod(text.substr(at + key.size() + 1, 40));
+}
+
+// The autopilot's field in µT for a raw sample, from the parameter text.
+Eigen::Vector3d autopilot_field_uT(const std::string& text, bool px4, const Eigen::Vector3d& raw) {
+  const auto p = [&](const std::string& px4_field, const std::string& ap_field, char axis) {
+    return px4 ? param(text, std::string("CAL_MAG0_") + axis + px4_field, '\t')
+               : param(text, "COMPASS_" + ap_field + "_" + std::string(1, axis), ',');
+  };
+  Eigen::Matrix3d S;
+  S << p("SCALE", "DIA", 'X'), p("ODIAG", "ODI", 'X'), p("ODIAG", "ODI", 'Y'), p("ODIAG", "ODI", 'X'),
+      p("SCALE", "DIA", 'Y'), p("ODIAG", "ODI", 'Z'), p("ODIAG", "ODI", 'Y'), p("ODIAG", "ODI", 'Z'),
+      p("SCALE", "DIA", 'Z');
+  const Eigen::Vector3d off(p("OFF", "OFS", 'X'), p("OFF", "OFS", 'Y'), p("OFF", "OFS", 'Z'));
+  const Eigen::Vector3d u_uT = raw / 10.9;
+  return px4 ? Eigen::Vector3d(100.0 * S * (u_uT / 100.0 - off)) : Eigen::Vector3d(0.1 * S * (u_uT / 0.1 + off));
+}
+
+}  // namespace
+
+TEST(MagFreeExport, Px4AndArduPilotComputeTheFreeCalibration) {
+  const HandWavedOptions ho;
+  const auto run = imucal::synthesize_hand_waved(ho);
+  MagFreeOptions o;
+  o.field_uT = ho.field_uT;
+  auto r = fit_magnetometer_free(run.mag, {}, o);
+  ASSERT_TRUE(r && r->usable());
+  imucal::Calibration c;
+  c.sensors["comp"] = r->calibration;
+  for (auto t : {imucal::ExportTarget::px4, imucal::ExportTarget::ardupilot}) {
+    auto e = imucal::export_calibration(c, t);
+    ASSERT_TRUE(e) << e.error().what();
+    EXPECT_TRUE(e->not_representable.empty()) << e->not_representable.front();  // symmetric M: all held
+    for (std::size_t i = 0; i < run.mag.size(); i += 97) {
+      const Eigen::Vector3d want = r->calibration.map.apply(run.mag[i]);
+      const Eigen::Vector3d got = autopilot_field_uT(e->text, t == imucal::ExportTarget::px4, run.mag[i]);
+      EXPECT_LT((got - want).norm(), 1e-9 * want.norm()) << to_string(t) << " sample " << i;
+    }
+  }
+  // ArduPilot adds its offsets: COMPASS_OFS = −(hard iron) in mG = −o·k/0.1.
+  auto ap = imucal::export_calibration(c, imucal::ExportTarget::ardupilot);
+  ASSERT_TRUE(ap);
+  EXPECT_NEAR(param(ap->text, "COMPASS_OFS_X", ','), -r->hard_iron_raw.x() / 10.9 / 0.1, 1e-9);
+}
+
+// Normalised (no field strength): the autopilot gets S with det 1 (its driver's scale,
+// |x| ≈ the field in µT, as its field-strength checks expect) and the same offsets.
+TEST(MagFreeExport, NormalisedIsWrittenWithDeterminantOne) {
+  const HandWavedOptions ho;
+  const auto run = imucal::synthesize_hand_waved(ho);
+  auto r = fit_magnetometer_free(run.mag);
+  ASSERT_TRUE(r && r->usable());
+  imucal::Calibration c;
+  c.sensors["comp"] = r->calibration;
+  auto e = imucal::export_calibration(c, imucal::ExportTarget::ardupilot);
+  ASSERT_TRUE(e) << e.error().what();
+  ASSERT_EQ(e->not_representable.size(), 1u);
+  EXPECT_NE(e->not_representable[0].find("scaled to determinant 1"), std::string::npos);
+  EXPECT_NEAR(param(e->text, "COMPASS_OFS_X", ','), -r->hard_iron_raw.x() / 10.9 / 0.1, 1e-9);
+  for (char axis : {'X', 'Y', 'Z'}) EXPECT_NEAR(param(e->text, std::string("COMPASS_DIA_") + axis, ','), 1.0, 0.1);
+  // The field the autopilot sees has the truth's strength to the soft iron's ≈ 5 %.
+  const Eigen::Vector3d x = autopilot_field_uT(e->text, false, run.mag[0]);
+  EXPECT_NEAR(x.norm(), ho.field_uT, 0.1 * ho.field_uT);
+  EXPECT_EQ(e->represented.sensors.at("comp").unit, "uT");
+}
+
+// With the accelerometer's rotation: the autopilot holds S and the hard iron; the
+// rotation is the board orientation's and is named.
+TEST(MagFreeExport, AlignedResultNamesTheMountingRotation) {
+  HandWavedOptions ho;
+  ho.mag_to_accel_deg = 10;
+  const auto run = imucal::synthesize_hand_waved(ho);
+  MagFreeOptions o;
+  o.field_uT = ho.field_uT;
+  auto r = fit_magnetometer_free(run.mag, run.accel, o);
+  ASSERT_TRUE(r && r->aligned);
+  imucal::Calibration c;
+  c.sensors["comp"] = r->calibration;
+  auto e = imucal::export_calibration(c, imucal::ExportTarget::px4);
+  ASSERT_TRUE(e);
+  ASSERT_EQ(e->not_representable.size(), 1u);
+  EXPECT_NE(e->not_representable[0].find("comp: mounting rotation 10.0"), std::string::npos) << e->not_representable[0];
+  // In the sensor's own axes the autopilot computes S·(raw − o): the symmetric part.
+  const Eigen::Vector3d got = autopilot_field_uT(e->text, true, run.mag[5]);
+  const Eigen::Vector3d want = r->soft_iron * (run.mag[5] - r->hard_iron_raw);
+  EXPECT_LT((got - want).norm(), 1e-9 * want.norm());
+}

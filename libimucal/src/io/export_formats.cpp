@@ -50,9 +50,11 @@ std::string yaml_matrix(std::string_view key, const Eigen::Matrix3d& m, std::str
   return s;
 }
 
+// atan2 of sin and cos: acos of the trace alone has a floor of ≈ 1e-6 deg (√ε), which
+// named a "mounting rotation 0.000 deg" for a symmetric (rotation-free) matrix.
 double rotation_angle_deg(const Eigen::Matrix3d& R) {
-  const double c = std::clamp((R.trace() - 1.0) / 2.0, -1.0, 1.0);
-  return std::acos(c) / kDegToRad;
+  const Eigen::Vector3d v(R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1));
+  return std::atan2(0.5 * v.norm(), 0.5 * (R.trace() - 1.0)) / kDegToRad;
 }
 
 std::string vec_text(const Eigen::Vector3d& v, double factor, int digits) {
@@ -370,7 +372,9 @@ Result<std::vector<AutopilotSensor>> autopilot_sensors(const Calibration& c, con
       }
     } else if (s.unit != "uT") {
       out.not_representable.push_back(fmt::format(
-          "{}: the calibration's unit is '{}', not uT: the offsets are written as if it were uT", *name, s.unit));
+          "{}: the calibration's unit is '{}', not uT (no field strength): the soft-iron matrix is written scaled to "
+          "determinant 1, keeping the driver's scale k; the offsets (the hard iron) are in the driver's uT",
+          *name, s.unit));
     }
     v.push_back(std::move(a));
   }
@@ -397,10 +401,13 @@ AutopilotParams autopilot_params(const Calibration& c, const AutopilotSensor& a,
   } else if (kind == SensorKind::gyro) {
     p.offset = -a.c;
   } else {
-    const Eigen::Matrix3d S = P / a.k;
+    Eigen::Matrix3d S = P / a.k;
+    const Eigen::Vector3d o_uT = -S.inverse() * a.c;  // x = S·(u − o) in µT
+    // Normalised (|x| = 1, no field strength): S would be ≈ 1/|field| and the autopilot's
+    // field-strength checks fail; det S = 1 keeps the driver's scale. o does not change.
+    if (c.sensors.at(a.name).unit != "uT") S /= std::cbrt(S.determinant());
     p.scale = S.diagonal();
     p.offdiag = {S(0, 1), S(0, 2), S(1, 2)};
-    const Eigen::Vector3d o_uT = -S.inverse() * a.c;  // x = S·(u − o) in µT
     p.offset = t == ExportTarget::px4 ? Eigen::Vector3d(o_uT / kGauss_uT) : Eigen::Vector3d(-o_uT / kMilliGauss_uT);
   }
   return p;
@@ -424,6 +431,9 @@ SensorCalibration autopilot_represented(const SensorCalibration& s, double k, co
                                                           : Eigen::Vector3d(-p.offset * kMilliGauss_uT);
     M = k * S;
     b = -S * o_uT;
+    SensorCalibration r = represented_sensor(s, M, b);
+    r.unit = "uT";  // what the driver computes, also for a normalised calibration (scaled, see above)
+    return r;
   }
   return represented_sensor(s, M, b);
 }
