@@ -328,3 +328,17 @@ TEST(MagFreeExport, AlignedResultNamesTheMountingRotation) {
   const Eigen::Vector3d want = r->soft_iron * (run.mag[5] - r->hard_iron_raw);
   EXPECT_LT((got - want).norm(), 1e-9 * want.norm());
 }
+
+// Turned about one axis only: a circle of samples, the ellipsoid undetermined along its normal.
+TEST(MagFree, SamplesInAPlaneAreRefused) {
+  std::vector<Eigen::Vector3d> circle;
+  for (int i = 0; i < 500; ++i) {
+    const double a = 0.05 * i;
+    circle.emplace_back(300 + 500 * std::cos(a), 100 + 500 * std::sin(a), 20 + ((i * 7) % 5 - 2));  // ±2 counts
+  }
+  auto r = fit_magnetometer_free(circle);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, imucal::Errc::invalid_data);
+  EXPECT_NE(std::string(r.error().what()).find("the samples lie in a plane or on a line"), std::string::npos)
+      << r.error().what();
+}

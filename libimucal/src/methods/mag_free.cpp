@@ -22,6 +22,7 @@ namespace imucal {
 namespace {
 
 constexpr std::size_t kMinSamples = 50;
+constexpr double kMinSpreadRatio = 1e-3;  // smallest/largest variance of the samples
 
 Eigen::Matrix3d symmetric_from(const Eigen::VectorXd& p) {
   Eigen::Matrix3d M;
@@ -235,6 +236,18 @@ Result<MagFreeResult> fit_magnetometer_free(std::span<const Eigen::Vector3d> mag
   std::vector<Eigen::Vector3d> u(k.size());
   for (std::size_t j = 0; j < k.size(); ++j) u[j] = (mag[k[j]] - c) / s;
 
+  // Samples in a plane (turned about one axis only) or on a line leave the ellipsoid
+  // undetermined along the normal: refused rather than fitted to noise.
+  {
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const auto& v : u) cov.noalias() += v * v.transpose();
+    const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov / N).eigenvalues();
+    if (ev[0] < kMinSpreadRatio * ev[2])
+      return fail(Errc::invalid_data,
+                  fmt::format("the samples lie in a plane or on a line (spread {:.2g} of the widest direction): the "
+                              "sensor was turned about one axis only; turn it about the other axes too",
+                              std::sqrt(std::max(ev[0], 0.0) / ev[2])));
+  }
   const auto start = algebraic_start(u);
   if (!start)
     return fail(Errc::invalid_data, "the magnetometer readings fit neither an ellipsoid nor a sphere (turn the sensor)");
