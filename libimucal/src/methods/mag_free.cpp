@@ -30,13 +30,6 @@ Eigen::Matrix3d symmetric_from(const Eigen::VectorXd& p) {
   return M;
 }
 
-// The symmetric basis matrix of parameter j (0..5) of symmetric_from.
-Eigen::Matrix3d symmetric_basis(int j) {
-  Eigen::VectorXd p = Eigen::VectorXd::Zero(6);
-  p[j] = 1;
-  return symmetric_from(p);
-}
-
 Eigen::Matrix3d sqrt_spd(const Eigen::Matrix3d& A) {
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> e(A);
   return e.eigenvectors() * e.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal() * e.eigenvectors().transpose();
@@ -50,21 +43,18 @@ struct Start {
 
 // Algebraic quadric fit in normalised coordinates u; the sphere when not an ellipsoid.
 std::optional<Start> algebraic_start(const std::vector<Eigen::Vector3d>& u) {
-  Eigen::Matrix<double, 10, 10> S = Eigen::Matrix<double, 10, 10>::Zero();
-  Eigen::Matrix4d Ss = Eigen::Matrix4d::Zero();
-  Eigen::Vector4d gs = Eigen::Vector4d::Zero();
-  for (const auto& v : u) {
-    Eigen::Matrix<double, 10, 1> phi;
-    phi << v.x() * v.x(), v.y() * v.y(), v.z() * v.z(), 2 * v.x() * v.y(), 2 * v.x() * v.z(), 2 * v.y() * v.z(),
-        2 * v.x(), 2 * v.y(), 2 * v.z(), 1.0;
-    S.selfadjointView<Eigen::Upper>().rankUpdate(phi);
-    Eigen::Vector4d q;
-    q << 2 * v, 1.0;
-    Ss.selfadjointView<Eigen::Upper>().rankUpdate(q);
-    gs -= q * v.squaredNorm();
+  // Scatter matrices as one product each (GEMM): the rows are the regressors.
+  Eigen::Matrix<double, 10, Eigen::Dynamic> Phi(10, static_cast<Eigen::Index>(u.size()));
+  Eigen::VectorXd sq(static_cast<Eigen::Index>(u.size()));
+  for (std::size_t i = 0; i < u.size(); ++i) {
+    const Eigen::Vector3d& v = u[i];
+    Phi.col(static_cast<Eigen::Index>(i)) << v.x() * v.x(), v.y() * v.y(), v.z() * v.z(), 2 * v.x() * v.y(),
+        2 * v.x() * v.z(), 2 * v.y() * v.z(), 2 * v.x(), 2 * v.y(), 2 * v.z(), 1.0;
+    sq[static_cast<Eigen::Index>(i)] = v.squaredNorm();
   }
-  S = S.selfadjointView<Eigen::Upper>();
-  Ss = Ss.selfadjointView<Eigen::Upper>();
+  const Eigen::Matrix<double, 10, 10> S = Phi * Phi.transpose();
+  const Eigen::Matrix4d Ss = S.bottomRightCorner<4, 4>();  // rows 2u and 1
+  const Eigen::Vector4d gs = -(Phi.bottomRows<4>() * sq);
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 10, 10>> eig(S);
   if (eig.info() == Eigen::Success) {
     const Eigen::Matrix<double, 10, 1> th = eig.eigenvectors().col(0);
@@ -101,8 +91,15 @@ detail::ResidualFunction ellipsoid_residuals(const std::vector<Eigen::Vector3d>&
     if (Eigen::LLT<Eigen::Matrix3d>(M).info() != Eigen::Success) return false;  // positive definite only
     r.resize(static_cast<Eigen::Index>(u.size()));
     if (J) J->resize(r.size(), 9);
-    Eigen::Matrix3d E[6];
-    for (int j = 0; j < 6; ++j) E[j] = symmetric_basis(j);
+    // For the symmetric basis E_j (j < 6, pair (a, b)): xᵀ·E_j·y = x_a·y_b + x_b·y_a (a ≠ b)
+    // or x_a·y_a. With z = M·v, w = M·z, q = M·w, qq = M·q (M symmetric):
+    //   ∂n = zᵀ·E_j·v / n,  ∂|w| = (wᵀ·E_j·z + qᵀ·E_j·v) / |w|        (M entries)
+    //   ∂n = −w_k / n,      ∂|w| = −qq_k / |w|                          (o_k)
+    constexpr int pa[6] = {0, 0, 0, 1, 1, 2}, pb[6] = {0, 1, 2, 1, 2, 2};
+    const auto bil = [&](const Eigen::Vector3d& x, const Eigen::Vector3d& y, int j) {
+      const int a = pa[j], b = pb[j];
+      return a == b ? x[a] * y[a] : x[a] * y[b] + x[b] * y[a];
+    };
     for (std::size_t i = 0; i < u.size(); ++i) {
       const Eigen::Vector3d v = u[i] - o;
       const Eigen::Vector3d z = M * v;
@@ -110,20 +107,13 @@ detail::ResidualFunction ellipsoid_residuals(const std::vector<Eigen::Vector3d>&
       const double n = z.norm(), nw = w.norm();
       if (!(n > 0) || !(nw > 0)) return false;
       const double ri = (n - 1.0) * n / nw;
-      r[static_cast<Eigen::Index>(i)] = ri;
+      const auto k = static_cast<Eigen::Index>(i);
+      r[k] = ri;
       if (!J) continue;
-      for (int j = 0; j < 9; ++j) {
-        Eigen::Vector3d dz, dw;
-        if (j < 6) {
-          dz = E[j] * v;
-          dw = E[j] * z + M * dz;
-        } else {
-          dz = -M.col(j - 6);
-          dw = M * dz;
-        }
-        const double dn = z.dot(dz) / n, dnw = w.dot(dw) / nw;
-        (*J)(static_cast<Eigen::Index>(i), j) = (2 * n - 1.0) * dn / nw - ri * dnw / nw;
-      }
+      const Eigen::Vector3d q = M * w, qq = M * q;
+      const double cn = (2 * n - 1.0) / (n * nw), cw = ri / (nw * nw);
+      for (int j = 0; j < 6; ++j) (*J)(k, j) = cn * bil(z, v, j) - cw * (bil(w, z, j) + bil(q, v, j));
+      for (int c = 0; c < 3; ++c) (*J)(k, 6 + c) = -cn * w[c] + cw * qq[c];
     }
     return true;
   };
@@ -329,15 +319,14 @@ Result<MagFreeResult> fit_magnetometer_free(std::span<const Eigen::Vector3d> mag
           kMinSamples));
     } else {
       // Linear start: âᵀ·B·x̂ − c = 0 for B = λR, c = −λ·sin δ.
-      Eigen::Matrix<double, 10, 10> S = Eigen::Matrix<double, 10, 10>::Zero();
+      Eigen::Matrix<double, 10, Eigen::Dynamic> Phi(10, static_cast<Eigen::Index>(up.size()));
       for (std::size_t j = 0; j < up.size(); ++j) {
-        Eigen::Matrix<double, 10, 1> phi;
+        const auto col = static_cast<Eigen::Index>(j);
         for (int a = 0; a < 3; ++a)
-          for (int b = 0; b < 3; ++b) phi[3 * a + b] = up[j][a] * xh[j][b];
-        phi[9] = -1.0;
-        S.selfadjointView<Eigen::Upper>().rankUpdate(phi);
+          for (int b = 0; b < 3; ++b) Phi(3 * a + b, col) = up[j][a] * xh[j][b];
+        Phi(9, col) = -1.0;
       }
-      S = S.selfadjointView<Eigen::Upper>();
+      const Eigen::Matrix<double, 10, 10> S = Phi * Phi.transpose();
       const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 10, 10>> eig(S);
       Eigen::Matrix<double, 10, 1> th = eig.eigenvectors().col(0);
       Eigen::Matrix3d B;
@@ -350,25 +339,28 @@ Result<MagFreeResult> fit_magnetometer_free(std::span<const Eigen::Vector3d> mag
       const double lambda = Eigen::JacobiSVD<Eigen::Matrix3d>(B).singularValues().mean();
       Eigen::VectorXd q = Eigen::VectorXd::Zero(4);
       q[3] = std::clamp(-th[9] / lambda, -1.0, 1.0);  // âᵀRx̂ = c/λ = −sin δ
-      detail::LmResult a1 = detail::levenberg_marquardt(dip_residuals(up, xh, R0), q, 50, 1e-12);
+      // The Jacobian (v × â) is exact at φ = 0 only; away from it it differs from the
+      // exact one by an invertible 3×3 factor, which leaves the stationary point the same.
+      const detail::LmResult a1 = detail::levenberg_marquardt(dip_residuals(up, xh, R0), q, 50, 1e-12);
       const double ang = a1.x.head<3>().norm();
-      const Eigen::Matrix3d R1 =
+      out.mag_to_accel =
           (ang > 0 ? Eigen::AngleAxisd(ang, a1.x.head<3>() / ang).toRotationMatrix() : Eigen::Matrix3d::Identity()) *
           R0;
-      Eigen::VectorXd q2 = Eigen::VectorXd::Zero(4);
-      q2[3] = a1.x[3];
-      const detail::LmResult a2 = detail::levenberg_marquardt(dip_residuals(up, xh, R1), q2, 50, 1e-12);
-      const double ang2 = a2.x.head<3>().norm();
-      out.mag_to_accel =
-          (ang2 > 0 ? Eigen::AngleAxisd(ang2, a2.x.head<3>() / ang2).toRotationMatrix() : Eigen::Matrix3d::Identity()) *
-          R1;
-      const double sin_dip = std::clamp(a2.x[3], -1.0, 1.0);
+      const double sin_dip = std::clamp(a1.x[3], -1.0, 1.0);
       out.dip_rad = std::asin(sin_dip);
-      const double sig2 = 2 * a2.cost / (static_cast<double>(up.size()) - 4);
+      // Covariance of small angles about the solution and sin δ: JᵀJ at φ = 0 there.
+      Eigen::Matrix4d JtJ = Eigen::Matrix4d::Zero();
+      for (std::size_t j = 0; j < up.size(); ++j) {
+        Eigen::Vector4d g;
+        g << (out.mag_to_accel * xh[j]).cross(up[j]), 1.0;
+        JtJ.selfadjointView<Eigen::Upper>().rankUpdate(g);
+      }
+      JtJ = JtJ.selfadjointView<Eigen::Upper>();
+      const double sig2 = 2 * a1.cost / (static_cast<double>(up.size()) - 4);
       out.dip_residual_rms_rad = std::sqrt(sig2);
-      const Eigen::LDLT<Eigen::MatrixXd> jj(a2.JtJ);
+      const Eigen::LDLT<Eigen::Matrix4d> jj(JtJ);
       if (jj.info() == Eigen::Success) {
-        const Eigen::Vector4d sdq = (sig2 * jj.solve(Eigen::MatrixXd::Identity(4, 4))).diagonal().cwiseMax(0.0).cwiseSqrt();
+        const Eigen::Vector4d sdq = (sig2 * jj.solve(Eigen::Matrix4d::Identity())).diagonal().cwiseMax(0.0).cwiseSqrt();
         out.mag_to_accel_stddev_rad = sdq.head<3>();
         out.dip_stddev_rad = sdq[3] / std::max(std::cos(out.dip_rad), 1e-9);
       }
