@@ -7,9 +7,9 @@
 //     y = D·h + o + noise,   |h| = F (the local field strength),
 // with D soft iron × gain (3×3) and o the hard iron (the ellipsoid's centre, raw
 // unit). The calibration is the canonical  x = M·y + b  (b = −M·o) with M symmetric
-// positive definite: M² = (D·Dᵀ)⁻¹·F²/F² is all a sphere fit can see; the rotation
-// between x and h is not observable from magnetometer samples alone. F is
-// `field_uT` (unit uT) or 1 (unit "normalised").
+// positive definite: |M(y − o)| = F for all h needs M² = (D·Dᵀ)⁻¹, which is all the
+// samples determine; the rotation between x and h is not observable from
+// magnetometer samples alone. F is `field_uT` (unit uT) or 1 (unit "normalised").
 //
 // Solution: an algebraic quadric fit (10 coefficients, smallest eigenvector of the
 // scatter matrix; a sphere fit when the quadric is not an ellipsoid) as the start,
@@ -20,7 +20,8 @@
 // M, 3 of o) by Levenberg–Marquardt; covariances σ̂²·(JᵀJ)⁻¹ with σ̂ from the residual.
 //
 // With accelerometer samples (a_i, any unit: only their direction is used, so the
-// samples should be taken while the sensor moves slowly), the rotation R from the
+// samples should be taken while the sensor moves slowly; those with |a| within 5 % of
+// the median are used, at most 10 000 evenly spread), the rotation R from the
 // magnetometer's calibrated frame into the accelerometer's frame and the dip δ follow
 // from the constant angle between gravity and the field (Vasconcelos et al. 2011,
 // Kok & Schön 2016):   â_iᵀ·R·x_i = −F·sin δ  (â: unit specific force, "up").

@@ -23,6 +23,7 @@ namespace {
 
 constexpr std::size_t kMinSamples = 50;
 constexpr double kMinSpreadRatio = 1e-3;  // smallest/largest variance of the samples
+constexpr std::size_t kMaxAlignSamples = 10000;
 
 Eigen::Matrix3d symmetric_from(const Eigen::VectorXd& p) {
   Eigen::Matrix3d M;
@@ -305,8 +306,13 @@ Result<MagFreeResult> fit_magnetometer_free(std::span<const Eigen::Vector3d> mag
       std::nth_element(norms.begin(), norms.begin() + static_cast<std::ptrdiff_t>(norms.size() / 2), norms.end());
       med = norms[norms.size() / 2];
     }
+    // At most kMaxAlignSamples, evenly spread: 4 unknowns, whose statistical sigma
+    // (≈ 0.01° at 10 000 samples) is far below the accelerometer's own errors.
     std::vector<Eigen::Vector3d> up, xh;
-    for (std::size_t j = 0; j < k.size(); ++j) {
+    const std::size_t stride = (k.size() + kMaxAlignSamples - 1) / kMaxAlignSamples;
+    up.reserve(k.size() / stride + 1);
+    xh.reserve(k.size() / stride + 1);
+    for (std::size_t j = 0; j < k.size(); j += stride) {
       const Eigen::Vector3d& a = accel[k[j]];
       const double n = a.norm();
       if (!a.allFinite() || !(med > 0) || std::abs(n - med) > 0.05 * med) continue;  // still-ish samples only
