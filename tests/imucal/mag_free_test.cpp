@@ -329,6 +329,47 @@ TEST(MagFreeExport, AlignedResultNamesTheMountingRotation) {
   EXPECT_LT((got - want).norm(), 1e-9 * want.norm());
 }
 
+// A mirrored magnetometer (y wired the other way round) fits as well: with P the
+// mirror, the rotation −R·P maps it onto the accelerometer with the dip's sign and
+// the field reversed. Only the hemisphere tells; the warning says so.
+TEST(MagFree, MirroredMagnetometerShowsAsAReversedDip) {
+  const auto run = imucal::synthesize_hand_waved({});
+  std::vector<Eigen::Vector3d> mirrored = run.mag;
+  for (auto& y : mirrored) y.y() = -y.y();
+  MagFreeOptions o;
+  o.field_uT = 50;
+  auto r = fit_magnetometer_free(mirrored, run.accel, o);
+  ASSERT_TRUE(r && r->usable());
+  EXPECT_NEAR(r->dip_rad * imucal::kRadToDeg, -60.0, 0.05);
+  EXPECT_LT(r->dip_residual_rms_rad * imucal::kRadToDeg, 0.2);  // a good fit: no residual to see it by
+  ASSERT_EQ(r->warnings.size(), 1u);
+  EXPECT_NE(r->warnings[0].find("the field points up (dip -60.0"), std::string::npos) << r->warnings[0];
+  // The calibrated field is the true one reversed: heading 180° off.
+  const Eigen::Matrix3d C = run.attitude[3];
+  const Eigen::Vector3d x = r->calibration.map.apply(mirrored[3]);
+  const Eigen::Vector3d h = C.transpose() * run.field_world_uT;
+  EXPECT_GT(std::acos(x.normalized().dot(h.normalized())) * imucal::kRadToDeg, 179.0);
+}
+
+// Waved too briskly: 1.5 m/s² across gravity (|a| within 1.2 % of g, so kept) tilts
+// the measured "up" by ≈ 9°: the angle residual is far above a still sensor's 0.12°.
+TEST(MagFree, MotionInTheAccelerometerIsWarnedAboutThroughTheAngleResidual) {
+  auto run = imucal::synthesize_hand_waved({});
+  for (std::size_t i = 0; i < run.accel.size(); ++i) {
+    const Eigen::Vector3d g = run.accel[i];
+    const Eigen::Vector3d across = g.cross(Eigen::Vector3d(std::cos(0.37 * i), std::sin(0.37 * i), 0.3)).normalized();
+    run.accel[i] = g + 1.5 * across;
+  }
+  MagFreeOptions o;
+  o.field_uT = 50;
+  auto r = fit_magnetometer_free(run.mag, run.accel, o);
+  ASSERT_TRUE(r && r->usable() && r->aligned);
+  EXPECT_GT(r->dip_residual_rms_rad * imucal::kRadToDeg, 2.0);
+  ASSERT_FALSE(r->warnings.empty());
+  EXPECT_NE(r->warnings[0].find("the angle between gravity and the field varies by"), std::string::npos)
+      << r->warnings[0];
+}
+
 // Turned about one axis only: a circle of samples, the ellipsoid undetermined along its normal.
 TEST(MagFree, SamplesInAPlaneAreRefused) {
   std::vector<Eigen::Vector3d> circle;

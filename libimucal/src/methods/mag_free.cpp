@@ -24,6 +24,7 @@ namespace {
 constexpr std::size_t kMinSamples = 50;
 constexpr double kMinSpreadRatio = 1e-3;  // smallest/largest variance of the samples
 constexpr std::size_t kMaxAlignSamples = 10000;
+constexpr double kMaxDipResidualRad = 2.0 * kDegToRad;  // rms of âᵀRx̂ + sin δ
 
 Eigen::Matrix3d symmetric_from(const Eigen::VectorXd& p) {
   Eigen::Matrix3d M;
@@ -373,6 +374,20 @@ Result<MagFreeResult> fit_magnetometer_free(std::span<const Eigen::Vector3d> mag
       out.aligned = true;
       M = out.mag_to_accel * out.soft_iron;
       frame = "accelerometer (rotation from the constant angle between gravity and the field)";
+      if (out.dip_residual_rms_rad > kMaxDipResidualRad)
+        out.warnings.push_back(fmt::format(
+            "the angle between gravity and the field varies by {:.2f} deg rms (a still sensor in a homogeneous field: "
+            "about 0.1 deg): the accelerometer samples include motion, the field is not homogeneous, or the "
+            "magnetometer's axes are mirrored; the rotation and the dip are unreliable",
+            out.dip_residual_rms_rad * kRadToDeg));
+      // A mirrored magnetometer (det D < 0) fits as well: with P the mirror, the
+      // rotation −R·P maps it with the dip's sign reversed and the field reversed.
+      if (out.dip_rad < 0)
+        out.warnings.push_back(fmt::format(
+            "the field points up (dip {:.2f} deg): right in the southern hemisphere; in the northern one the "
+            "magnetometer's axes are mirrored (an axis wired the other way round) and the calibrated field is "
+            "reversed",
+            out.dip_rad * kRadToDeg));
       const Eigen::Vector3d sda = out.mag_to_accel_stddev_rad;
       if (sda.maxCoeff() > 0.5 * kPi / 180)
         out.warnings.push_back(fmt::format(
