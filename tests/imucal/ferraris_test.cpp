@@ -209,21 +209,27 @@ TEST(FerrarisSectionList, RefusesMissingUnknownAndOutOfRangeSections) {
   EXPECT_NE(bad_label.error().message.find("unknown section label \"X_P\" at sample 3"), std::string::npos);
 }
 
+// The parameters the synthetic sessions are made with, in imucal's form.
+struct SyntheticTruth {
+  static Eigen::Matrix3d unit_rows(Eigen::Matrix3d m) {
+    for (int i = 0; i < 3; ++i) m.row(i).normalize();
+    return m;
+  }
+  Eigen::Matrix3d K_a = Eigen::Vector3d(1.02, 0.97, 1.005).asDiagonal();
+  Eigen::Matrix3d R_a = unit_rows((Eigen::Matrix3d() << 1, 0.01, -0.02, 0.005, 1, 0.015, -0.01, 0.02, 1).finished());
+  Eigen::Vector3d b_a{0.3, -0.2, 0.5};
+  Eigen::Matrix3d K_g = Eigen::Vector3d(0.95, 1.03, 1.01).asDiagonal();
+  Eigen::Matrix3d R_g = unit_rows((Eigen::Matrix3d() << 1, -0.01, 0.02, 0.01, 1, -0.005, 0.003, 0.02, 1).finished());
+  Eigen::Vector3d b_g{-0.6, 0.35, 0.1};
+  Eigen::Matrix3d K_ga = (Eigen::Matrix3d() << 4e-4, -5e-4, 1e-4, 3e-4, 5e-4, 6e-4, 1e-4, -9e-5, 2e-4).finished();
+};
+
 // A session built from imucal's model with a known truth: the closed form recovers it
 // to rounding (no noise: the equations are exact for this motion).
 TEST(FerrarisSynthetic, RecoversKnownParameters) {
   const double g = 9.81, rate = 100.0;
-  auto unit_rows = [](Eigen::Matrix3d m) {
-    for (int i = 0; i < 3; ++i) m.row(i).normalize();
-    return m;
-  };
-  const Eigen::Matrix3d K_a = Eigen::Vector3d(1.02, 0.97, 1.005).asDiagonal();
-  const Eigen::Matrix3d R_a = unit_rows((Eigen::Matrix3d() << 1, 0.01, -0.02, 0.005, 1, 0.015, -0.01, 0.02, 1).finished());
-  const Eigen::Vector3d b_a(0.3, -0.2, 0.5);
-  const Eigen::Matrix3d K_g = Eigen::Vector3d(0.95, 1.03, 1.01).asDiagonal();
-  const Eigen::Matrix3d R_g = unit_rows((Eigen::Matrix3d() << 1, -0.01, 0.02, 0.01, 1, -0.005, 0.003, 0.02, 1).finished());
-  const Eigen::Vector3d b_g(-0.6, 0.35, 0.1);
-  const Eigen::Matrix3d K_ga = (Eigen::Matrix3d() << 4e-4, -5e-4, 1e-4, 3e-4, 5e-4, 6e-4, 1e-4, -9e-5, 2e-4).finished();
+  const SyntheticTruth truth;
+  const auto& [K_a, R_a, b_a, K_g, R_g, b_g, K_ga] = truth;
 
   ImuSeries s;
   FerrarisSections sec;
@@ -277,17 +283,8 @@ namespace {
 TEST(FerrarisSynthetic, FindsTheSectionsAndRecoversTheTruthUnderNoise) {
   using namespace imucal;
   const double g = 9.81, rate = 100.0, acc_sigma = 0.02, gyr_sigma = 0.05;  // m/s^2, deg/s per sample
-  auto unit_rows = [](Eigen::Matrix3d m) {
-    for (int i = 0; i < 3; ++i) m.row(i).normalize();
-    return m;
-  };
-  const Eigen::Matrix3d K_a = Eigen::Vector3d(1.02, 0.97, 1.005).asDiagonal();
-  const Eigen::Matrix3d R_a = unit_rows((Eigen::Matrix3d() << 1, 0.01, -0.02, 0.005, 1, 0.015, -0.01, 0.02, 1).finished());
-  const Eigen::Vector3d b_a(0.3, -0.2, 0.5);
-  const Eigen::Matrix3d K_g = Eigen::Vector3d(0.95, 1.03, 1.01).asDiagonal();
-  const Eigen::Matrix3d R_g = unit_rows((Eigen::Matrix3d() << 1, -0.01, 0.02, 0.01, 1, -0.005, 0.003, 0.02, 1).finished());
-  const Eigen::Vector3d b_g(-0.6, 0.35, 0.1);
-  const Eigen::Matrix3d K_ga = (Eigen::Matrix3d() << 4e-4, -5e-4, 1e-4, 3e-4, 5e-4, 6e-4, 1e-4, -9e-5, 2e-4).finished();
+  const SyntheticTruth truth;
+  const auto& [K_a, R_a, b_a, K_g, R_g, b_g, K_ga] = truth;
   std::mt19937 rng(11);
   std::normal_distribution<double> na(0.0, acc_sigma), ng(0.0, gyr_sigma);
   ImuSeries s;

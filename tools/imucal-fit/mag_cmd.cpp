@@ -78,19 +78,23 @@ int run_mag_free(const Args& a, imucal::Calibration cal) {
   return output_calibration("mag", cal, a.output, a.format, a.quiet, r->full());
 }
 
+// The calibration --merge names (empty without it); nullopt, after the message, when unreadable.
+std::optional<imucal::Calibration> merge_base(const Args& a) {
+  if (a.merge.empty()) return imucal::Calibration{};
+  auto base = read_calibration_file(a.merge, "imucal-fit mag");
+  if (!base) {
+    fmt::print(stderr, "imucal-fit mag: {}\n", base.error().what());
+    return std::nullopt;
+  }
+  return std::move(*base);
+}
+
 int run_mag(const Args& a) {
   if (const int rc = cli::check_outputs("imucal-fit mag", {a.output}); rc != cli::kOk) return rc;
   if (a.free) {
-    imucal::Calibration cal;
-    if (!a.merge.empty()) {
-      auto base = read_calibration_file(a.merge, "imucal-fit mag");
-      if (!base) {
-        fmt::print(stderr, "imucal-fit mag: {}\n", base.error().what());
-        return cli::kRuntimeFailure;
-      }
-      cal = std::move(*base);
-    }
-    return run_mag_free(a, std::move(cal));
+    auto cal = merge_base(a);
+    if (!cal) return cli::kRuntimeFailure;
+    return run_mag_free(a, std::move(*cal));
   }
   imucal::MagFitOptions o;
   o.sensor = a.sensor;
@@ -109,15 +113,9 @@ int run_mag(const Args& a) {
     fmt::print(stderr, "imucal-fit mag: {}\n", log.error().what());
     return cli::kRuntimeFailure;
   }
-  imucal::Calibration cal;
-  if (!a.merge.empty()) {
-    auto base = read_calibration_file(a.merge, "imucal-fit mag");
-    if (!base) {
-      fmt::print(stderr, "imucal-fit mag: {}\n", base.error().what());
-      return cli::kRuntimeFailure;
-    }
-    cal = std::move(*base);
-  }
+  auto merged = merge_base(a);
+  if (!merged) return cli::kRuntimeFailure;
+  imucal::Calibration cal = std::move(*merged);
   auto r = imucal::fit_magnetometer(*log, o);
   if (!r) {
     fmt::print(stderr, "imucal-fit mag: {}: {}\n", a.log, r.error().what());
