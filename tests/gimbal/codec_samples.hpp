@@ -82,6 +82,16 @@ inline std::vector<Message> one_of_each() {
   v.emplace_back(WatchdogConfig{300});
   v.emplace_back(KeepAlive{0x2B});
   v.emplace_back(WatchdogStatus{3'000'000'000u, 250, WatchdogState::tripped, 513, 1200});
+  v.emplace_back(ImuCalibrationRead{4, 256, 30});
+  ImuCalibrationReadback back;
+  back.transfer_id = 4;
+  back.stored_bytes = 286;
+  back.capacity_bytes = 1024;
+  back.stored_crc16 = 0x1686;
+  back.offset = 256;
+  back.length = 30;  // the rest of a 286-byte blob
+  for (std::size_t i = 0; i < back.length; ++i) back.data[i] = static_cast<std::uint8_t>(0xF0 - i);
+  v.emplace_back(back);
   return v;
 }
 

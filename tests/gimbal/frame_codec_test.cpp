@@ -102,7 +102,7 @@ TEST(FrameCodec, EveryMessageTypeRoundTripsThroughTheDecoder) {
     const Bytes frame = encode(m, 200);
     const MessageType type = message_type(m);
     SCOPED_TRACE(std::string(to_string(type)));
-    if (type != MessageType::imu_calibration_chunk) {
+    if (type != MessageType::imu_calibration_chunk && type != MessageType::imu_calibration_readback) {
       EXPECT_EQ(frame.size(), kFrameOverheadBytes + *payload_size(type));
     }
     FrameDecoder d;
