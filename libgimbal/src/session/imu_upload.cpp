@@ -93,12 +93,12 @@ Result<UploadReport> upload_imu_calibration(Session& session, std::span<const st
       continue;  // a chunk was lost: the IMU's CRC did not match; send it all again
     } else if (commit.error().code == Errc::timeout) {
       unanswered = true;
-      // The commit or its ack was lost: the stored CRC tells which.
-      auto now = read_imu_calibration(session);
+      // The commit or its ack was lost: the stored size and CRC tell which.
+      auto now = session.read_imu_calibration(0, 0);
       if (!now)
         return std::unexpected(with_state(commit.error(), "no ack for the commit and no read-back",
                                           "whether the IMU holds the new calibration is unknown"));
-      if (now->blob.size() == blob.size() && now->crc16 == rep.crc16) {
+      if (now->stored_bytes == blob.size() && now->stored_crc16 == rep.crc16) {
         rep.commit_ack_lost = true;
         stored = true;
       }

@@ -266,6 +266,20 @@ struct Session::Impl {
     return false;
   }
 
+  // A request with retries: sends make() and waits request_timeout_ms for answered(seq)
+  // (checked with `m` held), retries + 1 times. true when answered, false when never.
+  template <class Make, class Answered>
+  Result<bool> exchange(Make make, Answered answered) {
+    for (int a = 0; a <= o.retries; ++a) {
+      const std::int64_t deadline = clock.now_ns() + o.request_timeout_ms * kNsPerMs;
+      std::uint8_t seq = 0;
+      if (auto r = send(make(), deadline, &seq); !r) return std::unexpected(r.error());
+      auto got = wait_for(deadline, [&] { return answered(seq); });
+      if (!got || *got) return got;
+    }
+    return false;
+  }
+
   // Waits for `ready` (checked with `m` held) until deadline_ns, pumping when no receiver runs.
   template <class Pred>
   Result<bool> wait_for(std::int64_t deadline_ns, Pred ready) {
@@ -410,48 +424,41 @@ std::uint16_t Session::reference_timeout_ms() const noexcept {
 Result<void> Session::request(const Message& msg) {
   Impl& s = *impl_;
   const MessageType type = message_type(msg);
-  const int attempts = s.o.retries + 1;
-  for (int a = 0; a < attempts; ++a) {
-    const std::int64_t deadline = s.clock.now_ns() + s.o.request_timeout_ms * kNsPerMs;
-    std::uint8_t seq = 0;
-    if (auto r = s.send(msg, deadline, &seq); !r) return r;
-    Ack ack;
-    auto got = s.wait_for(deadline, [&] { return s.has_ack(type, seq, ack); });
-    if (!got) return std::unexpected(got.error());
-    if (!*got) continue;
-    if (ack.status != AckStatus::ok)
-      return imucal::fail(Errc::device_nack, fmt::format("the gateway refused {}: {}", to_string(type),
-                                                         to_string(ack.status)));
-    return {};
-  }
-  return imucal::fail(Errc::timeout, fmt::format("no ack for {} from the gateway ({} attempts of {} ms)",
-                                                 to_string(type), attempts, s.o.request_timeout_ms));
+  Ack ack;
+  auto got = s.exchange([&]() -> const Message& { return msg; },
+                        [&](std::uint8_t seq) { return s.has_ack(type, seq, ack); });
+  if (!got) return std::unexpected(got.error());
+  if (!*got)
+    return imucal::fail(Errc::timeout, fmt::format("no ack for {} from the gateway ({} attempts of {} ms)",
+                                                   to_string(type), s.o.retries + 1, s.o.request_timeout_ms));
+  if (ack.status != AckStatus::ok)
+    return imucal::fail(Errc::device_nack, fmt::format("the gateway refused {}: {}", to_string(type),
+                                                       to_string(ack.status)));
+  return {};
 }
 
 Result<ImuCalibrationReadback> Session::read_imu_calibration(std::uint16_t offset, std::uint8_t length) {
   Impl& s = *impl_;
-  const int attempts = s.o.retries + 1;
-  for (int a = 0; a < attempts; ++a) {
-    ImuCalibrationRead q;
-    q.transfer_id = s.next_read_id++;
-    q.offset = offset;
-    q.length = length;
-    const std::int64_t deadline = s.clock.now_ns() + s.o.request_timeout_ms * kNsPerMs;
-    if (auto r = s.send(q, deadline); !r) return std::unexpected(r.error());
-    ImuCalibrationReadback back;
-    auto got = s.wait_for(deadline, [&] {
-      for (const auto& b : s.readbacks)
-        if (b.transfer_id == q.transfer_id && b.offset == offset) {
-          back = b;
-          return true;
-        }
-      return false;
-    });
-    if (!got) return std::unexpected(got.error());
-    if (*got) return back;
-  }
-  return imucal::fail(Errc::timeout, fmt::format("no imu_calibration_readback from the gateway ({} attempts of {} ms)",
-                                                 attempts, s.o.request_timeout_ms));
+  ImuCalibrationRead q{0, offset, length};
+  ImuCalibrationReadback back;
+  auto got = s.exchange(
+      [&]() -> Message {
+        q.transfer_id = s.next_read_id++;  // each attempt its own id: a late answer is not taken for the next
+        return q;
+      },
+      [&](std::uint8_t) {
+        for (const auto& b : s.readbacks)
+          if (b.transfer_id == q.transfer_id && b.offset == offset) {
+            back = b;
+            return true;
+          }
+        return false;
+      });
+  if (!got) return std::unexpected(got.error());
+  if (!*got)
+    return imucal::fail(Errc::timeout, fmt::format("no imu_calibration_readback from the gateway ({} attempts of {} ms)",
+                                                   s.o.retries + 1, s.o.request_timeout_ms));
+  return back;
 }
 
 Result<void> Session::pump(std::int64_t deadline_ns, bool until_sample) {
