@@ -100,6 +100,26 @@ check "apply on it" 0 $?
 cmp -s <(tail -n +2 "$tmp/applied_hl.csv") <(tail -n +2 "$tmp/applied.csv")
 check "the same numbers as with the header" 0 $?
 
+# Other separators and column orders: ';' with decimal commas (a spreadsheet's), tabs, and
+# the columns reordered give the section list's calibration, and say how the file was read.
+sed -e 's/,/;/g' -e 's/\([0-9]\)\.\([0-9]\)/\1,\2/g' "$session" >"$tmp/semi.csv"
+tr ',' '\t' <"$session" >"$tmp/tab.tsv"
+awk -F, -v OFS=, '{ print $5, $1, $3, $2, $7, $4, $6 }' "$session" >"$tmp/reordered.csv"
+awk -F, -v OFS=, '{ print $5, $3, $2, $7, $4, $6 }' "$session" >"$tmp/no_index.csv"  # the row number is the index
+for f in semi.csv tab.tsv reordered.csv no_index.csv; do
+  "$bin/imucal-fit" ferraris "$tmp/$f" --sections "$data/example_ferraris_session_list.json" --rate-hz 102.4 \
+    --format json >"$tmp/cal_$f.json" 2>"$tmp/err_$f.txt"
+  check "ferraris reads $f" 0 $?
+  cmp -s <(grep -v '"label\|sections' "$tmp/cal_$f.json") <(grep -v '"label\|sections' "$tmp/cal.json")
+  check "$f gives the same calibration" 0 $?
+done
+expect_text "the separator is named" "$tmp/err_semi.csv.txt" "note: fields separated by ';' \(a ',' inside a number is its decimal point\)"
+expect_text "tabs too" "$tmp/err_tab.tsv.txt" "note: fields separated by tabs"
+"$bin/imucal-fit" apply "$tmp/cal.json" "$tmp/semi.csv" --rate-hz 102.4 -q -o "$tmp/applied_semi.csv"
+check "apply on the ';' table" 0 $?
+cmp -s "$tmp/applied_semi.csv" "$tmp/applied.csv"
+check "the same rows as from the ',' table" 0 $?
+
 # Without a t column and without --rate-hz: refused, naming the option.
 "$bin/imucal-fit" ferraris "$session" --sections "$data/example_ferraris_session_list.json" -o "$tmp/x.json" 2>"$tmp/err.txt"
 check "no t column and no rate" 1 $?

@@ -46,6 +46,8 @@ int apply_to_table(const Args& a, const imucal::Calibration& cal) {
     fmt::print(stderr, "imucal-fit: {}\n", t.error().what());
     return cli::kRuntimeFailure;
   }
+  if (!a.quiet)
+    for (const auto& n : t->notes) fmt::print(stderr, "imucal-fit apply: {}: note: {}\n", a.run, n);
   struct Out {
     std::string name;
     const imucal::SensorCalibration* s;

@@ -56,6 +56,8 @@ int run_ferraris(Args a) {
       fmt::print(stderr, "{}: {}\n", kWho, t.error().what());
       return cli::kRuntimeFailure;
     }
+    if (!a.quiet)
+      for (const auto& n : t->notes) fmt::print(stderr, "{}: {}: note: {}\n", kWho, a.session, n);
     series = std::move(t->series);
     labels = std::move(t->labels);
   }

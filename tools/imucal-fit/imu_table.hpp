@@ -19,6 +19,7 @@ struct NamedImuTable {
   std::string index_name;               // header of the first column ("n_samples", "t", ...)
   std::vector<std::string> index_text;  // its fields as written, per row
   bool has_t = false;                   // the time came from a t column (else index / rate)
+  std::vector<std::string> notes;       // how the file was read, e.g. its field separator
 };
 
 // A named IMU table rather than a run log: not a gimbal-log/1 file (its format line)
