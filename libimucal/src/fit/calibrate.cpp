@@ -379,20 +379,38 @@ Result<FitResult> fit_calibration(std::span<const RunLog> logs, const FitOptions
   // order's columns the orders the data support; refit with them (from the fit so far)
   // and check again at the new solution, where the residual no longer holds the
   // periodic error, until the choice stands (at most three rounds).
+  // A long log makes the rounds first on the run's thinned warm-up subset (a ninth of
+  // the samples, so the choice there is a first guess), then once on all the data,
+  // which confirms the guess or goes on from it.
   const auto choose_orders = [&](FitModel m) {
+    const std::vector<FitModel> models(ns, m);
     engine.set_encoder_orders(0);
     engine.set_final_all_orders(true);
-    RunOutput ro = engine.run(std::vector<FitModel>(ns, m));
-    for (int attempt = 0; attempt < 3 && ro.termination == Termination::converged; ++attempt) {
-      const detail::EncoderOrderChoice c = engine.choose_encoder_orders(ro);
-      if (!c.ok) break;
-      choice = c;
-      if (c.orders == engine.encoder_orders()) break;
-      selfcal->prepare(c.orders);
-      engine.set_encoder_orders(c.orders);
-      RunOutput next = engine.run(std::vector<FitModel>(ns, m), &ro);
-      ro = std::move(next);
+    const auto rounds = [&](RunOutput ro, bool keep_choice) {
+      for (int attempt = 0; attempt < 3 && ro.termination == Termination::converged; ++attempt) {
+        const detail::EncoderOrderChoice c = engine.choose_encoder_orders(ro);
+        if (!c.ok) break;
+        if (keep_choice) choice = c;
+        if (c.orders == engine.encoder_orders()) break;
+        selfcal->prepare(c.orders);
+        engine.set_encoder_orders(c.orders);
+        RunOutput next = engine.run(models, &ro);
+        ro = std::move(next);
+      }
+      return ro;
+    };
+    RunOutput ro;
+    if (engine.thinnable()) {
+      engine.set_thin_only(true);
+      RunOutput guess = rounds(engine.run(models), false);
+      engine.set_thin_only(false);
+      const bool usable = guess.termination == Termination::converged;
+      if (!usable) engine.set_encoder_orders(0);
+      ro = engine.run(models, usable ? &guess : nullptr);
+    } else {
+      ro = engine.run(models);
     }
+    ro = rounds(std::move(ro), true);
     engine.set_final_all_orders(false);
     return ro;
   };

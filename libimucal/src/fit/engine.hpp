@@ -91,6 +91,7 @@ struct RunOutput {
   // covariance holds them at zero).
   PassResult final_pass;
   bool final_all_orders = false;
+  int final_stride = 1;  // > 1: a thinned run (set_thin_only), its sums on a subset
   Eigen::MatrixXd cov_theta, cov_x;  // empty when stddev is off
 };
 
@@ -111,6 +112,10 @@ class Engine {
   void set_encoder_orders(int orders) { encoder_orders_ = orders; }
   // The final pass of run() accumulates the columns of every encoder order.
   void set_final_all_orders(bool on) { final_all_orders_ = on; }
+  // run() stops after its thinned warm-up and ends with a thinned final pass: a cheap
+  // fit on a ninth of a long log, for choices the full run then confirms (K).
+  void set_thin_only(bool on) { thin_only_ = on; }
+  bool thinnable() const { return thin_stride() > 1; }  // a long log: run() thins first
   int encoder_orders() const { return encoder_orders_; }
   // At the state of `ro` (the last run of this engine): one pass with the columns of
   // every order, and the choice of K (encoder_selfcal.hpp).
@@ -147,6 +152,7 @@ class Engine {
   std::shared_ptr<const EncoderSelfCal> selfcal_;
   int encoder_orders_ = 0;
   bool final_all_orders_ = false;
+  bool thin_only_ = false;
   // pass(): the matched filter's per-row accelerometer terms, reused from pass to pass.
   mutable std::vector<SmoothAccelTerms> accel_terms_;
 };

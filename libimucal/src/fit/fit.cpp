@@ -710,7 +710,7 @@ RunOutput Engine::run(const std::vector<FitModel>& models, const RunOutput* warm
   int thin_iterations = 0;
   Eigen::VectorXd prev_step;  // the last step of the tail
   bool thin_switched = false;
-  if (qa > 0 && warm && warm->final_all_orders && warm->layout.P == layout_.P &&
+  if (qa > 0 && warm && warm->final_all_orders && warm->final_stride == 1 && warm->layout.P == layout_.P &&
       warm->final_pass.ne.unknowns() == layout_.P)
     enc_rows = warm->final_pass.ne.matrix().middleRows(qe, qa), full_left = 0;
   // Warm-up on a thinned subset: a long log's first iterations, far from the
@@ -854,6 +854,10 @@ RunOutput Engine::run(const std::vector<FitModel>& models, const RunOutput* warm
     converged = it >= 1 && steps_small && (!robust || cost_settled);
     prev_cost = cost;
     if (thin && (converged || ++thin_iterations >= kMaxThinIterations)) {
+      if (thin_only_) {
+        ++it;
+        break;
+      }
       // On to the full data: its first pass accumulates the encoder rows afresh (the
       // state has moved since any kept ones), and the cost is on another scale.
       stride = 1;
@@ -868,7 +872,8 @@ RunOutput Engine::run(const std::vector<FitModel>& models, const RunOutput* warm
   out.theta = theta;
   // Final pass at the solution: residuals, H, scores, excitation.
   out.final_all_orders = final_all_orders_ && layout_.encoder_n > 0;
-  pass(st, robust, true, out.final_pass, out.final_all_orders ? layout_.encoder_n : -1);
+  out.final_stride = thin_only_ ? stride : 1;
+  pass(st, robust, true, out.final_pass, out.final_all_orders ? layout_.encoder_n : -1, true, out.final_stride);
   out.termination = converged ? Termination::converged : Termination::max_iterations;
   out.message = converged ? fmt::format("converged in {} iterations", it)
                           : fmt::format("no convergence in {} iterations", it);
