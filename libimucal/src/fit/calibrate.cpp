@@ -2,7 +2,9 @@
 // identifiability verdicts.
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
@@ -338,6 +340,20 @@ Result<FitResult> fit_calibration(std::span<const RunLog> logs, const FitOptions
     for (const auto& n : names)
       if (!logs[L].has_sensor(n))
         return fail(Errc::invalid_data, where + "the log has no sensor '" + n + "' (columns " + n + "_x/_y/_z)");
+    // An axis that reads one value throughout (a broken channel) makes the normal
+    // equations singular; name it rather than report a singular fit.
+    for (const auto& n : names)
+      for (const char* ax : {"_x", "_y", "_z"}) {
+        const RunLog::Column& c = logs[L].at(n + ax);
+        double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+        for (double v : c)
+          if (std::isfinite(v)) lo = std::min(lo, v), hi = std::max(hi, v);
+        if (lo == hi)
+          return fail(Errc::invalid_data,
+                      fmt::format("{}{}{} reads {:g} in every row: a stuck or broken axis (leave the sensor out with "
+                                  "--sensors)",
+                                  where, n, ax, lo));
+      }
     detail::SelectionCounts c;
     auto s = detail::select_samples(logs[L], names, o.reference, sel, c);
     if (s && o.terms.temperature)
