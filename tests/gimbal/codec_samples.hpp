@@ -92,6 +92,11 @@ inline std::vector<Message> one_of_each() {
   back.length = 30;  // the rest of a 286-byte blob
   for (std::size_t i = 0; i < back.length; ++i) back.data[i] = static_cast<std::uint8_t>(0xF0 - i);
   v.emplace_back(back);
+  v.emplace_back(ImuOutputConfig{true, kImuSensorGyr2, kImuSensorAcc2});
+  v.emplace_back(ImuOutputStatus{true, ImuOutputState::streaming, kImuSensorGyr1, kImuSensorAcc2, 0x1686});
+  // Values of every magnitude a calibrated sensor gives, and a negative zero.
+  v.emplace_back(ImuCalibrated{
+      0xBEEF, kImuSensorGyr1, kImuSensorAcc1, {1.5e-3f, -0.0f, 10.471976f}, {-9.80665f, 0.125f, 3.4e38f}});
   return v;
 }
 

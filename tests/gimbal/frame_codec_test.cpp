@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <random>
 #include <string>
 #include <string_view>
@@ -89,6 +91,41 @@ TEST(FrameCodec, ServoTelemetryEncodesToGoldenBytes) {
   const ServoTelemetry t{ServoId::x, 1'000'000, test::sample_servo_state()};
   EXPECT_EQ(encode(t, 0x2A), hex("A5 5A 01 90 2A 15 40 42 0F 00 01 02 00 08 80 38 01 80 06 7F 7D 80 01 20 BF 02 80 "
                                  "ED 42"));
+}
+
+TEST(FrameCodec, CalibratedOutputGoldenVectors) {
+  // gyr2 and acc2 (sensor byte 0x13), float32 little-endian.
+  const ImuCalibrated c{0x0102, kImuSensorGyr2, kImuSensorAcc2, {1.0f, -2.0f, 0.5f}, {-1.0f, 0.25f, 0.0f}};
+  EXPECT_EQ(encode(c, 7), hex("A5 5A 01 94 07 1B 02 01 13 00 00 80 3F 00 00 00 C0 00 00 00 3F 00 00 80 BF 00 00 80 "
+                              "3E 00 00 00 00 D2 08"));
+  EXPECT_EQ(encode(ImuOutputConfig{true, kImuSensorGyr1, kImuSensorAcc1}, 0), hex("A5 5A 01 16 00 03 01 02 00 44 14"));
+  EXPECT_EQ(encode(ImuOutputStatus{true, ImuOutputState::streaming, kImuSensorGyr1, kImuSensorAcc1, 0x1A2B}, 0),
+            hex("A5 5A 01 86 00 06 01 01 02 00 2B 1A 9D A1"));
+}
+
+TEST(FrameCodec, CalibratedOutputKeepsNaNAndRefusesUnknownSensors) {
+  constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
+  const ImuCalibrated c{9, kImuSensorGyr1, kNoSensor, {0.1f, 0.2f, 0.3f}, {kNan, kNan, kNan}};
+  const Bytes f = encode(c, 0);
+  const Bytes payload(f.begin() + 6, f.end() - 2);
+  EXPECT_EQ(payload[2], 0xF2);  // accelerometer not in the blob
+  auto d = decode_message({f[3], 0, payload});
+  ASSERT_TRUE(d) << d.error().message;
+  const auto& got = std::get<ImuCalibrated>(*d);
+  EXPECT_EQ(got.accel_sensor, kNoSensor);
+  EXPECT_EQ(got.gyro_rad_s, c.gyro_rad_s);
+  for (float v : got.accel_m_s2) EXPECT_TRUE(std::isnan(v));
+
+  Bytes bad = payload;
+  bad[2] = 0x04;  // "gyro" 4 is the magnetometer
+  EXPECT_EQ(decode_message({f[3], 0, bad}).error().code, imucal::Errc::invalid_data);
+  const auto config = static_cast<std::uint8_t>(MessageType::imu_output_config);
+  EXPECT_EQ(decode_message({config, 0, Bytes{2, 2, 0}}).error().code, imucal::Errc::invalid_data);
+  EXPECT_EQ(decode_message({config, 0, Bytes{1, 0, 0}}).error().code, imucal::Errc::invalid_data);
+  EXPECT_EQ(decode_message({config, 0, Bytes{1, 3, 2}}).error().code, imucal::Errc::invalid_data);
+  EXPECT_TRUE(decode_message({config, 0, Bytes{0, 3, 1}}));
+  FrameBuffer buf{};
+  EXPECT_THROW(encode_message(ImuOutputConfig{true, kNoSensor, kImuSensorAcc1}, 0, buf), std::invalid_argument);
 }
 
 TEST(FrameCodec, ServoYTelemetryUsesItsOwnType) {

@@ -33,6 +33,20 @@ TEST(LinkBudget, ReducedTelemetryFitsAt115200) {
   EXPECT_LE(link_utilisation(115200, TelemetryMode::reduced), kMaxLinkUtilisation);
 }
 
+TEST(LinkBudget, CalibratedOutputFitsAtTheFullTelemetryBaudsOnly) {
+  EXPECT_EQ(frame_bytes(MessageType::imu_calibrated), 35u);
+  EXPECT_NEAR(uplink_bytes_per_s(TelemetryMode::full, kDeviceSampleRateHz, true), (29 + 29 + 66 + 35) * 250.0 + 30,
+              kTol);
+  // 39 780 B/s: 79.6 % of 500 kbaud, the tightest the design limit allows.
+  EXPECT_LE(link_utilisation(500'000, TelemetryMode::full, kDeviceSampleRateHz, true), kMaxLinkUtilisation);
+  EXPECT_LE(link_utilisation(1'000'000, TelemetryMode::full, kDeviceSampleRateHz, true), kMaxLinkUtilisation);
+  // Not sent in reduced mode: 115200 keeps its budget.
+  EXPECT_NEAR(uplink_bytes_per_s(TelemetryMode::reduced, kDeviceSampleRateHz, true),
+              uplink_bytes_per_s(TelemetryMode::reduced), kTol);
+  // It would not fit there: at 125 Hz beside reduced_sample it overflows 115200.
+  EXPECT_GT((uplink_bytes_per_s(TelemetryMode::reduced) + 35 * 125.0) / uart_capacity_bytes_per_s(115200), 1.0);
+}
+
 TEST(LinkBudget, DownlinkReferencesFitAt115200) {
   EXPECT_NEAR(downlink_bytes_per_s(), 19 * 250.0, kTol);
   EXPECT_LE(downlink_utilisation(115200), kMaxLinkUtilisation);

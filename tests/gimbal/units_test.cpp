@@ -59,7 +59,10 @@ TEST(ProtocolEnums, ToStringAndParseRoundTrip) {
     EXPECT_EQ(parse_telemetry_mode(to_string(m)), m);
   EXPECT_EQ(parse_message_type("imu_data"), MessageType::imu_data);
   EXPECT_EQ(message_type_from_byte(0x93), MessageType::reduced_sample);
-  EXPECT_FALSE(message_type_from_byte(0x94).has_value());
+  EXPECT_EQ(message_type_from_byte(0x94), MessageType::imu_calibrated);
+  EXPECT_FALSE(message_type_from_byte(0x95).has_value());
+  EXPECT_EQ(parse_message_type("imu_output_config"), MessageType::imu_output_config);
+  EXPECT_EQ(to_string(ImuOutputState::not_full_telemetry), "not_full_telemetry");
   EXPECT_FALSE(parse_servo_id("z").has_value());
   EXPECT_EQ(parse_ack_status(to_string(AckStatus::busy)), AckStatus::busy);
   EXPECT_EQ(parse_controller_loop("rate"), ControllerLoop::rate);

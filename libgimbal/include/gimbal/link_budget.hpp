@@ -50,11 +50,19 @@ constexpr std::array<UplinkStream, 5> uplink_streams(TelemetryMode mode, double 
   return {{{MessageType::gateway_status, kStatusRateHz}, {}, {}, {}, {}}};
 }
 
-constexpr double uplink_bytes_per_s(TelemetryMode mode, double sample_rate_hz = kDeviceSampleRateHz) noexcept {
+// The IMU's calibrated output (imu_calibrated after every imu_data) when switched
+// on: full telemetry only, so nothing in the other modes.
+constexpr double calibrated_bytes_per_s(TelemetryMode mode, double sample_rate_hz = kDeviceSampleRateHz) noexcept {
+  return mode == TelemetryMode::full ? static_cast<double>(frame_bytes(MessageType::imu_calibrated)) * sample_rate_hz
+                                     : 0.0;
+}
+
+constexpr double uplink_bytes_per_s(TelemetryMode mode, double sample_rate_hz = kDeviceSampleRateHz,
+                                    bool calibrated = false) noexcept {
   double sum = 0.0;
   for (const auto& s : uplink_streams(mode, sample_rate_hz))
     if (s.rate_hz > 0) sum += static_cast<double>(frame_bytes(s.type)) * s.rate_hz;
-  return sum;
+  return sum + (calibrated ? calibrated_bytes_per_s(mode, sample_rate_hz) : 0.0);
 }
 
 // One Reference per control tick.
@@ -67,9 +75,11 @@ constexpr double uart_capacity_bytes_per_s(std::uint32_t baud_bps) noexcept {
 }
 
 // Uplink bytes per second / capacity at `baud_bps` (1.0 = the wire is full).
+// `calibrated`: with the IMU's calibrated output switched on.
 constexpr double link_utilisation(std::uint32_t baud_bps, TelemetryMode mode,
-                                  double sample_rate_hz = kDeviceSampleRateHz) noexcept {
-  return baud_bps == 0 ? 0.0 : uplink_bytes_per_s(mode, sample_rate_hz) / uart_capacity_bytes_per_s(baud_bps);
+                                  double sample_rate_hz = kDeviceSampleRateHz, bool calibrated = false) noexcept {
+  return baud_bps == 0 ? 0.0
+                       : uplink_bytes_per_s(mode, sample_rate_hz, calibrated) / uart_capacity_bytes_per_s(baud_bps);
 }
 
 constexpr double downlink_utilisation(std::uint32_t baud_bps,

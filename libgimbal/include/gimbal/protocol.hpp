@@ -55,6 +55,15 @@ enum class WatchdogState : std::uint8_t {
   tripped = 3,  // none came for the timeout: the servos were stopped (rate 0) and hold
 };
 
+// The IMU's calibrated output (docs/protocol.md, "Calibrated IMU output").
+enum class ImuOutputState : std::uint8_t {
+  off = 0,                  // not asked for
+  streaming = 1,            // imu_calibrated follows every imu_data
+  no_calibration = 2,       // asked for, but the IMU stores no blob
+  invalid_calibration = 3,  // the stored blob fails its own check (CRC, layout, version)
+  not_full_telemetry = 4,   // asked for, blob valid, but the link is not in full telemetry
+};
+
 enum class AckStatus : std::uint8_t {
   ok = 0,
   bad_length = 1,   // payload length does not match the type
@@ -76,15 +85,18 @@ enum class MessageType : std::uint8_t {
   imu_calibration_commit = 0x13,
   square_wave_test = 0x14,
   imu_calibration_read = 0x15,
+  imu_output_config = 0x16,
   gateway_info = 0x81,
   ack = 0x82,
   gateway_status = 0x83,
   watchdog_status = 0x84,
   imu_calibration_readback = 0x85,
+  imu_output_status = 0x86,
   servo_x_telemetry = 0x90,
   servo_y_telemetry = 0x91,
   imu_data = 0x92,
   reduced_sample = 0x93,
+  imu_calibrated = 0x94,
 };
 
 GIMBAL_EXPORT std::string_view to_string(ServoId v) noexcept;
@@ -93,6 +105,7 @@ GIMBAL_EXPORT std::string_view to_string(TelemetryMode v) noexcept;
 GIMBAL_EXPORT std::string_view to_string(ControllerLoop v) noexcept;
 GIMBAL_EXPORT std::string_view to_string(AckStatus v) noexcept;
 GIMBAL_EXPORT std::string_view to_string(WatchdogState v) noexcept;
+GIMBAL_EXPORT std::string_view to_string(ImuOutputState v) noexcept;
 GIMBAL_EXPORT std::string_view to_string(MessageType v) noexcept;
 GIMBAL_EXPORT std::optional<ServoId> parse_servo_id(std::string_view s) noexcept;
 GIMBAL_EXPORT std::optional<ControlMode> parse_control_mode(std::string_view s) noexcept;
@@ -268,6 +281,25 @@ struct ImuCalibrationReadback {
   }
 };
 
+// Sensor indices of the calibration blob (imucal::known_sensors(): 0 acc1, 1 acc2,
+// 2 gyr1, 3 gyr2, 4 comp) as the calibrated output names them; kNoSensor: the
+// selected sensor is not in the stored blob, its values are NaN.
+inline constexpr std::uint8_t kImuSensorAcc1 = 0;
+inline constexpr std::uint8_t kImuSensorAcc2 = 1;
+inline constexpr std::uint8_t kImuSensorGyr1 = 2;
+inline constexpr std::uint8_t kImuSensorGyr2 = 3;
+inline constexpr std::uint8_t kNoSensor = 0xF;
+
+// Switches the IMU's calibrated output on or off and selects which gyroscope and
+// which accelerometer it carries (one of each: what fits the link budget at
+// 500 kbaud). Answered by Ack (bad_value for other values), then ImuOutputStatus.
+struct ImuOutputConfig {
+  bool calibrated = false;
+  std::uint8_t gyro_sensor = kImuSensorGyr1;   // kImuSensorGyr1 or kImuSensorGyr2
+  std::uint8_t accel_sensor = kImuSensorAcc1;  // kImuSensorAcc1 or kImuSensorAcc2
+  friend bool operator==(const ImuOutputConfig&, const ImuOutputConfig&) = default;
+};
+
 // The gateway's built-in test reference (seed): a square wave between min and max
 // whose period shrinks linearly from `period_start_ms` to `period_end_ms` over
 // `total_ms`, the first period 2 s longer so the servo settles; run `repeats` times.
@@ -334,6 +366,29 @@ struct WatchdogStatus {
   friend bool operator==(const WatchdogStatus&, const WatchdogStatus&) = default;
 };
 
+// What the IMU's calibrated output does: after the Ack of every ImuOutputConfig,
+// after the Ack of every imu_calibration_commit, and when the telemetry mode changes.
+struct ImuOutputStatus {
+  bool calibrated = false;  // asked for
+  ImuOutputState state = ImuOutputState::off;
+  std::uint8_t gyro_sensor = kNoSensor;  // as streamed: kNoSensor when not in the blob
+  std::uint8_t accel_sensor = kNoSensor;
+  std::uint16_t blob_crc16 = 0;  // CRC of the stored blob the values come from (0: none stored)
+  friend bool operator==(const ImuOutputStatus&, const ImuOutputStatus&) = default;
+};
+
+// Calibrated values of one IMU sample (the imu_data frame with the same
+// data_index), computed by the IMU in float32 with its stored blob
+// (CalibrationBlob::apply). Full telemetry only.
+struct ImuCalibrated {
+  std::uint16_t data_index = 0;
+  std::uint8_t gyro_sensor = kNoSensor;  // kNoSensor: not in the blob, values NaN
+  std::uint8_t accel_sensor = kNoSensor;
+  std::array<float, 3> gyro_rad_s{};
+  std::array<float, 3> accel_m_s2{};
+  friend bool operator==(const ImuCalibrated&, const ImuCalibrated&) = default;
+};
+
 // One servo sample as forwarded up: type servo_x_telemetry or servo_y_telemetry.
 struct ServoTelemetry {
   ServoId servo = ServoId::x;  // not in the payload: selects the type byte
@@ -372,10 +427,10 @@ struct ReducedSample {
   friend bool operator==(const ReducedSample&, const ReducedSample&) = default;
 };
 
-using Message = std::variant<Hello, LinkConfig, Reference, ControllerParams, ImuCalibrationChunk,
-                             ImuCalibrationCommit, SquareWaveTest, GatewayInfo, Ack, GatewayStatus,
-                             ServoTelemetry, ImuData, ReducedSample, WatchdogConfig, KeepAlive, WatchdogStatus,
-                             ImuCalibrationRead, ImuCalibrationReadback>;
+using Message = std::variant<Hello, LinkConfig, Reference, ControllerParams, ImuCalibrationChunk, ImuCalibrationCommit,
+                             SquareWaveTest, GatewayInfo, Ack, GatewayStatus, ServoTelemetry, ImuData, ReducedSample,
+                             WatchdogConfig, KeepAlive, WatchdogStatus, ImuCalibrationRead, ImuCalibrationReadback,
+                             ImuOutputConfig, ImuOutputStatus, ImuCalibrated>;
 
 // The type byte a message is sent with.
 GIMBAL_EXPORT MessageType message_type(const Message& m) noexcept;
@@ -398,6 +453,12 @@ constexpr std::optional<std::size_t> payload_size(MessageType t) noexcept {
     case MessageType::square_wave_test: return 19;
     case MessageType::imu_calibration_read: return 4;
     case MessageType::imu_calibration_readback: return 9 + kMaxCalibrationChunkBytes;
+    case MessageType::imu_output_config:
+      return 3;
+    case MessageType::imu_output_status:
+      return 6;
+    case MessageType::imu_calibrated:
+      return 27;
     case MessageType::gateway_info: return 13;
     case MessageType::ack: return 3;
     case MessageType::gateway_status: return 22;

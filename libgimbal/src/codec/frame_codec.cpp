@@ -1,5 +1,6 @@
 #include <gimbal/frame_codec.hpp>
 
+#include <bit>
 #include <cstring>
 #include <stdexcept>
 
@@ -44,6 +45,8 @@ constexpr std::array<std::uint8_t, 256> make_length_table() {
                       MessageType::servo_y_telemetry, MessageType::imu_data, MessageType::reduced_sample,
                       MessageType::imu_calibration_read})
       if (static_cast<std::uint8_t>(type) == b) t[b] = static_cast<std::uint8_t>(*payload_size(type));
+    for (auto type : {MessageType::imu_output_config, MessageType::imu_output_status, MessageType::imu_calibrated})
+      if (static_cast<std::uint8_t>(type) == b) t[b] = static_cast<std::uint8_t>(*payload_size(type));
   }
   return t;
 }
@@ -56,6 +59,14 @@ constexpr bool length_plausible(std::uint8_t type, std::size_t len) noexcept {
   if (type == static_cast<std::uint8_t>(MessageType::imu_calibration_readback))
     return len >= 9 && len <= *payload_size(MessageType::imu_calibration_readback);
   return kLengthOfType[type] == 0xFF || kLengthOfType[type] == len;
+}
+
+// The gyroscope and accelerometer a calibrated output may carry; kNoSensor only as
+// an answer (the blob lacks the selected one).
+constexpr bool valid_output_sensors(std::uint8_t gyro, std::uint8_t accel, bool allow_none) noexcept {
+  const bool g = gyro == kImuSensorGyr1 || gyro == kImuSensorGyr2 || (allow_none && gyro == kNoSensor);
+  const bool a = accel == kImuSensorAcc1 || accel == kImuSensorAcc2 || (allow_none && accel == kNoSensor);
+  return g && a;
 }
 
 struct PayloadWriter {
@@ -157,6 +168,28 @@ struct PayloadWriter {
     w.u16(m.trips);
     w.u16(m.since_contact_ms);
   }
+  void operator()(const ImuOutputConfig& m) const {
+    if (!valid_output_sensors(m.gyro_sensor, m.accel_sensor, false))
+      throw std::invalid_argument("ImuOutputConfig: gyro_sensor must be 2 or 3, accel_sensor 0 or 1");
+    w.u8(m.calibrated ? 1 : 0);
+    w.u8(m.gyro_sensor);
+    w.u8(m.accel_sensor);
+  }
+  void operator()(const ImuOutputStatus& m) const {
+    w.u8(m.calibrated ? 1 : 0);
+    w.u8(static_cast<std::uint8_t>(m.state));
+    w.u8(m.gyro_sensor);
+    w.u8(m.accel_sensor);
+    w.u16(m.blob_crc16);
+  }
+  void operator()(const ImuCalibrated& m) const {
+    if (!valid_output_sensors(m.gyro_sensor, m.accel_sensor, true))
+      throw std::invalid_argument("ImuCalibrated: gyro_sensor must be 2, 3 or 15, accel_sensor 0, 1 or 15");
+    w.u16(m.data_index);
+    w.u8(static_cast<std::uint8_t>(m.gyro_sensor | (m.accel_sensor << 4)));
+    for (float v : m.gyro_rad_s) w.u32(std::bit_cast<std::uint32_t>(v));
+    for (float v : m.accel_m_s2) w.u32(std::bit_cast<std::uint32_t>(v));
+  }
   void operator()(const ServoTelemetry& m) const {
     w.u32(m.t_gateway_us);
     detail::write_servo_state(w, m.state);
@@ -220,6 +253,41 @@ imucal::Result<Message> decode_known(MessageType t, LeReader& r) {
       m.state = static_cast<WatchdogState>(state);
       m.trips = r.u16();
       m.since_contact_ms = r.u16();
+      return m;
+    }
+    case MessageType::imu_output_config: {
+      ImuOutputConfig m;
+      const std::uint8_t on = r.u8();
+      if (on > 1) return bad_value(t, "calibrated not 0 or 1");
+      m.calibrated = on == 1;
+      m.gyro_sensor = r.u8();
+      m.accel_sensor = r.u8();
+      if (!valid_output_sensors(m.gyro_sensor, m.accel_sensor, false))
+        return bad_value(t, "gyro_sensor not 2 or 3, or accel_sensor not 0 or 1");
+      return m;
+    }
+    case MessageType::imu_output_status: {
+      ImuOutputStatus m;
+      const std::uint8_t on = r.u8(), state = r.u8();
+      if (on > 1) return bad_value(t, "calibrated not 0 or 1");
+      if (state > 4) return bad_value(t, "unknown output state");
+      m.calibrated = on == 1;
+      m.state = static_cast<ImuOutputState>(state);
+      m.gyro_sensor = r.u8();
+      m.accel_sensor = r.u8();
+      m.blob_crc16 = r.u16();
+      if (!valid_output_sensors(m.gyro_sensor, m.accel_sensor, true)) return bad_value(t, "unknown sensor index");
+      return m;
+    }
+    case MessageType::imu_calibrated: {
+      ImuCalibrated m;
+      m.data_index = r.u16();
+      const std::uint8_t sensors = r.u8();
+      m.gyro_sensor = sensors & 0x0F;
+      m.accel_sensor = static_cast<std::uint8_t>(sensors >> 4);
+      if (!valid_output_sensors(m.gyro_sensor, m.accel_sensor, true)) return bad_value(t, "unknown sensor index");
+      for (float& v : m.gyro_rad_s) v = std::bit_cast<float>(r.u32());
+      for (float& v : m.accel_m_s2) v = std::bit_cast<float>(r.u32());
       return m;
     }
     case MessageType::reference: {

@@ -46,7 +46,14 @@ constexpr std::array<std::pair<WatchdogState, std::string_view>, 4> kWatchdogSta
     {WatchdogState::armed, "armed"},
     {WatchdogState::tripped, "tripped"},
 }};
-constexpr std::array<std::pair<MessageType, std::string_view>, 19> kMessageTypes{{
+constexpr std::array<std::pair<ImuOutputState, std::string_view>, 5> kImuOutputStates{{
+    {ImuOutputState::off, "off"},
+    {ImuOutputState::streaming, "streaming"},
+    {ImuOutputState::no_calibration, "no_calibration"},
+    {ImuOutputState::invalid_calibration, "invalid_calibration"},
+    {ImuOutputState::not_full_telemetry, "not_full_telemetry"},
+}};
+constexpr std::array<std::pair<MessageType, std::string_view>, 22> kMessageTypes{{
     {MessageType::hello, "hello"},
     {MessageType::link_config, "link_config"},
     {MessageType::watchdog_config, "watchdog_config"},
@@ -58,6 +65,8 @@ constexpr std::array<std::pair<MessageType, std::string_view>, 19> kMessageTypes
     {MessageType::square_wave_test, "square_wave_test"},
     {MessageType::imu_calibration_read, "imu_calibration_read"},
     {MessageType::imu_calibration_readback, "imu_calibration_readback"},
+    {MessageType::imu_output_config, "imu_output_config"},
+    {MessageType::imu_output_status, "imu_output_status"},
     {MessageType::gateway_info, "gateway_info"},
     {MessageType::ack, "ack"},
     {MessageType::gateway_status, "gateway_status"},
@@ -66,6 +75,7 @@ constexpr std::array<std::pair<MessageType, std::string_view>, 19> kMessageTypes
     {MessageType::servo_y_telemetry, "servo_y_telemetry"},
     {MessageType::imu_data, "imu_data"},
     {MessageType::reduced_sample, "reduced_sample"},
+    {MessageType::imu_calibrated, "imu_calibrated"},
 }};
 
 }  // namespace
@@ -77,6 +87,7 @@ std::string_view to_string(ControllerLoop v) noexcept { return name_of(kLoops, v
 std::string_view to_string(AckStatus v) noexcept { return name_of(kAckStatuses, v); }
 std::string_view to_string(MessageType v) noexcept { return name_of(kMessageTypes, v); }
 std::string_view to_string(WatchdogState v) noexcept { return name_of(kWatchdogStates, v); }
+std::string_view to_string(ImuOutputState v) noexcept { return name_of(kImuOutputStates, v); }
 std::optional<WatchdogState> parse_watchdog_state(std::string_view s) noexcept {
   return value_of(kWatchdogStates, s);
 }
@@ -126,6 +137,9 @@ MessageType message_type(const Message& m) noexcept {
     MessageType operator()(const ImuCalibrationReadback&) const noexcept {
       return MessageType::imu_calibration_readback;
     }
+    MessageType operator()(const ImuOutputConfig&) const noexcept { return MessageType::imu_output_config; }
+    MessageType operator()(const ImuOutputStatus&) const noexcept { return MessageType::imu_output_status; }
+    MessageType operator()(const ImuCalibrated&) const noexcept { return MessageType::imu_calibrated; }
   };
   return std::visit(Visitor{}, m);
 }
