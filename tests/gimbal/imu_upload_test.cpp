@@ -6,9 +6,13 @@
 #include <fmt/format.h>
 #include <functional>
 
+#include <cmath>
 #include <gimbal/frame_codec.hpp>
 #include <gimbal/imu_calibration_blob.hpp>
 #include <gimbal/imu_upload.hpp>
+#include <imucal/corrector.hpp>
+#include <imucal/sensor_terms.hpp>
+#include <tuple>
 
 #include "cosim_rig.hpp"
 
@@ -211,6 +215,184 @@ TEST(ImuCalibrationBlobInSim, StoredBlobDecodesToTheUploadedCalibration) {
   auto d = decode_calibration_blob(stored->blob);
   ASSERT_TRUE(d) << d.error().what();
   EXPECT_EQ(*d, e->blob);
+}
+
+// ---- The IMU's calibrated output (imu_calibrated) after an upload ----
+
+constexpr double kF32Unit = 0x1p-24;  // float32 unit roundoff (round to nearest)
+
+// The virtual gimbal's own sensors as a calibration: what a perfect fit would give.
+imucal::Calibration truth_calibration(const CoSimRig& rig) { return rig.gimbal->truth(); }
+
+// Drives both axes and collects `seconds` of telemetry, from 20 ms on: samples
+// still pending in the assembler (6 ms horizon) at a switch or a commit are dropped.
+std::vector<TelemetrySample> record(Session& s, double seconds) {
+  const std::int64_t now = s.clock().now_ns();
+  EXPECT_TRUE(s.send(Reference{1, {ControlMode::rate, 120'000}, {ControlMode::rate, -75'000}}, now + 1'000'000'000));
+  std::vector<TelemetrySample> out;
+  EXPECT_TRUE(s.pump(now + 20'000'000));
+  s.take_samples(out);
+  out.clear();
+  EXPECT_TRUE(s.pump(s.clock().now_ns() + static_cast<std::int64_t>(seconds * 1e9)));
+  s.take_samples(out);
+  return out;
+}
+
+const Vec3Lsb& raw_of(const ImuSampleSi& m, std::uint8_t index) {
+  return index == kImuSensorAcc1   ? m.acc1_lsb
+         : index == kImuSensorAcc2 ? m.acc2_lsb
+         : index == kImuSensorGyr1 ? m.gyr1_lsb
+                                   : m.gyr2_lsb;
+}
+
+std::array<float, 3> f32(const Vec3Lsb& v) { return {float(v[0]), float(v[1]), float(v[2])}; }
+
+// Every fresh sample's streamed values are `blob`'s, computed by the blob's own apply.
+int expect_streamed_from(const std::vector<TelemetrySample>& samples, const CalibrationBlob& blob) {
+  const BlobSensor* g = blob.find(kImuSensorGyr1);
+  const BlobSensor* a = blob.find(kImuSensorAcc1);
+  int n = 0;
+  for (const auto& s : samples) {
+    if (!s.imu.valid || !s.imu.fresh) continue;
+    EXPECT_EQ(s.imu.cal_gyro_sensor, kImuSensorGyr1);
+    if (s.imu.cal_gyro_sensor != kImuSensorGyr1) return n;
+    EXPECT_EQ(s.imu.gyro_cal_rad_s, CalibrationBlob::apply(*g, f32(s.imu.gyr1_lsb))) << s.imu.data_index;
+    EXPECT_EQ(s.imu.accel_cal_m_s2, CalibrationBlob::apply(*a, f32(s.imu.acc1_lsb))) << s.imu.data_index;
+    ++n;
+  }
+  return n;
+}
+
+TEST(ImuCalibratedOutput, AgreesWithTheCorrectorInDoubleToFloat32Precision) {
+  UploadRig u;
+  const imucal::Calibration cal = truth_calibration(u.rig);
+  auto e = encode_calibration_blob(cal);
+  ASSERT_TRUE(e) << e.error().what();
+  ASSERT_FALSE(e->blob.find(kImuSensorGyr1)->has_g_sensitivity);  // M·raw + b is the whole model here
+
+  auto st = u.session->set_imu_output({true, kImuSensorGyr1, kImuSensorAcc1});
+  ASSERT_TRUE(st) << st.error().what();
+  EXPECT_EQ(st->state, ImuOutputState::no_calibration);
+  ASSERT_TRUE(upload_imu_calibration(*u.session, e->bytes));
+  st = u.session->set_imu_output({true, kImuSensorGyr1, kImuSensorAcc1});
+  ASSERT_TRUE(st) << st.error().what();
+  EXPECT_EQ(st->state, ImuOutputState::streaming);
+  EXPECT_EQ(st->gyro_sensor, kImuSensorGyr1);
+  EXPECT_EQ(st->accel_sensor, kImuSensorAcc1);
+  EXPECT_EQ(st->blob_crc16, crc16_ccitt_false(e->bytes));
+
+  const auto samples = record(*u.session, 1.0);
+  const imucal::ImuCorrector corrector(cal);
+  // Float32 evaluation of b + Σ M_ij·r_j against the exact one: M and b rounded to
+  // float32 (u|M_ij r_j|, u|b_i|), each product rounded (u|M_ij r_j|), three sums
+  // each within u of their partial sum: |diff| ≤ 5u·(Σ_j |M_ij||r_j| + |b_i|).
+  std::size_t compared = 0;
+  double max_gyro = 0, worst_ratio = 0;
+  for (const auto& s : samples) {
+    if (!s.imu.valid || !s.imu.fresh) continue;
+    ASSERT_EQ(s.imu.cal_gyro_sensor, kImuSensorGyr1);
+    ASSERT_EQ(s.imu.cal_accel_sensor, kImuSensorAcc1);
+    for (auto [index, name, streamed] : {std::tuple{kImuSensorGyr1, "gyr1", s.imu.gyro_cal_rad_s},
+                                         std::tuple{kImuSensorAcc1, "acc1", s.imu.accel_cal_m_s2}}) {
+      const Vec3Lsb& r = raw_of(s.imu, index);
+      const Eigen::Vector3d raw(r[0], r[1], r[2]);
+      const Eigen::Vector3d want = corrector.apply(*imucal::ImuCorrector::slot(name), raw);
+      const imucal::AffineModel& map = cal.sensors.at(name).map;
+      for (int i = 0; i < 3; ++i) {
+        const double bound = 5 * kF32Unit * ((map.M.row(i).cwiseAbs() * raw.cwiseAbs())(0) + std::abs(map.b[i]));
+        const double diff = std::abs(double(streamed[static_cast<std::size_t>(i)]) - want[i]);
+        EXPECT_LE(diff, bound) << name << " axis " << i << " sample " << s.imu.data_index;
+        worst_ratio = std::max(worst_ratio, diff / bound);
+      }
+      if (index == kImuSensorGyr1) max_gyro = std::max(max_gyro, want.norm());
+    }
+    ++compared;
+  }
+  EXPECT_GE(compared, 240u);    // 1 s at 250 Hz
+  EXPECT_GT(max_gyro, 1.0);     // the axes turned: the values are far from the offsets alone
+  EXPECT_GT(worst_ratio, 0.0);  // float32 really rounded (the comparison can fail)
+  EXPECT_EQ(u.session->health().assembler.imu_calibrated_unmatched, 0u);
+}
+
+TEST(ImuCalibratedOutput, EveryFailedUploadLeavesThePreviousCalibrationStreaming) {
+  VirtualGimbalOptions vo;
+  vo.imu_calibration_capacity_bytes = 300;  // A (286 bytes) fits, A with a g-sensitivity does not
+  enum class Fault { none, damaged_chunk, no_commit } fault = Fault::none;
+  UploadRig u(
+      [&](std::uint8_t type, std::uint8_t&, std::vector<std::uint8_t>& p) {
+        if (fault == Fault::damaged_chunk && type == kChunk && p[3] == 64 && p[4] == 0) p.back() ^= 0x10;
+        return !(fault == Fault::no_commit && type == kCommit);
+      },
+      vo);
+  const imucal::Calibration a = truth_calibration(u.rig);
+  auto ea = encode_calibration_blob(a);
+  ASSERT_TRUE(ea);
+  ASSERT_TRUE(upload_imu_calibration(*u.session, ea->bytes));
+  ASSERT_EQ(u.session->set_imu_output({true, kImuSensorGyr1, kImuSensorAcc1})->state, ImuOutputState::streaming);
+  EXPECT_GE(expect_streamed_from(record(*u.session, 0.2), ea->blob), 40);
+
+  imucal::Calibration b = a;  // another gyro scale: its values differ from A's
+  b.sensors.at("gyr1").map.M *= 1.01;
+  auto eb = encode_calibration_blob(b);
+  imucal::Calibration big = a;
+  imucal::SensorTerms t;
+  t.g_sensitivity = Eigen::Matrix3d::Identity() * 1e-4;
+  imucal::set_sensor_terms(big.sensors.at("gyr1"), t);
+  auto ebig = encode_calibration_blob(big);
+  ASSERT_TRUE(eb && ebig);
+  ASSERT_GT(ebig->bytes.size(), 300u);
+
+  for (auto [f, blob, what] : {std::tuple{Fault::damaged_chunk, &eb->bytes, "a chunk damaged on every transfer"},
+                               std::tuple{Fault::no_commit, &eb->bytes, "no commit arrives"},
+                               std::tuple{Fault::none, &ebig->bytes, "too large for the storage"}}) {
+    SCOPED_TRACE(what);
+    fault = f;
+    EXPECT_FALSE(upload_imu_calibration(*u.session, *blob));
+    fault = Fault::none;
+    EXPECT_EQ(u.session->health().imu_output->blob_crc16, crc16_ccitt_false(ea->bytes));
+    EXPECT_GE(expect_streamed_from(record(*u.session, 0.2), ea->blob), 40);
+  }
+  // The link lost mid-upload is LinkLostMidUploadKeepsThePrevious: no commit, the stored blob unchanged.
+
+  // And a successful upload switches the stream to the new calibration at once.
+  ASSERT_TRUE(upload_imu_calibration(*u.session, eb->bytes));
+  EXPECT_EQ(u.session->health().imu_output->blob_crc16, crc16_ccitt_false(eb->bytes));
+  EXPECT_GE(expect_streamed_from(record(*u.session, 0.2), eb->blob), 40);
+}
+
+TEST(ImuCalibratedOutput, NoValuesWithoutAValidBlobOrInReducedTelemetry) {
+  UploadRig u;
+  ASSERT_TRUE(upload_imu_calibration(*u.session, test_blob(200, 3)));  // stored, but no "GC" blob
+  auto st = u.session->set_imu_output({true, kImuSensorGyr2, kImuSensorAcc2});
+  ASSERT_TRUE(st);
+  EXPECT_EQ(st->state, ImuOutputState::invalid_calibration);
+  EXPECT_EQ(st->gyro_sensor, kNoSensor);
+  EXPECT_EQ(st->blob_crc16, crc16_ccitt_false(test_blob(200, 3)));
+  for (const auto& s : record(*u.session, 0.2)) EXPECT_EQ(s.imu.cal_gyro_sensor, kNoSensor);
+  EXPECT_EQ(u.session->health().assembler.imu_calibrated, 0u);
+
+  // A valid blob with gyr1 only: gyr2 and acc2 asked for come as "not in the blob".
+  imucal::Calibration c;
+  c.sensors.emplace("gyr1", truth_calibration(u.rig).sensors.at("gyr1"));
+  auto e = encode_calibration_blob(c);
+  ASSERT_TRUE(e && upload_imu_calibration(*u.session, e->bytes));
+  EXPECT_EQ(u.session->health().imu_output->state, ImuOutputState::streaming);
+  EXPECT_EQ(u.session->health().imu_output->gyro_sensor, kNoSensor);
+  const auto none = record(*u.session, 0.1);
+  ASSERT_FALSE(none.empty());
+  EXPECT_TRUE(std::isnan(none.back().imu.gyro_cal_rad_s[0]));
+
+  ASSERT_TRUE(u.session->request(LinkConfig{1'000'000, TelemetryMode::reduced}));
+  (void)record(*u.session, 0.1);
+  EXPECT_EQ(u.session->health().imu_output->state, ImuOutputState::not_full_telemetry);
+  st = u.session->set_imu_output({true, kImuSensorGyr1, kImuSensorAcc1});
+  ASSERT_TRUE(st);
+  EXPECT_EQ(st->state, ImuOutputState::not_full_telemetry);
+  const auto before =
+      u.session->health().assembler.imu_calibrated + u.session->health().assembler.imu_calibrated_unmatched;
+  (void)record(*u.session, 0.2);
+  EXPECT_EQ(u.session->health().assembler.imu_calibrated + u.session->health().assembler.imu_calibrated_unmatched,
+            before);
 }
 
 }  // namespace

@@ -86,6 +86,7 @@ struct LinkHealth {
   std::uint64_t unknown_frames = 0;     // CRC-valid frames that did not decode
   std::optional<GatewayStatus> gateway;  // the last 1 Hz status
   std::optional<WatchdogStatus> watchdog;  // the last watchdog report (connect, trips)
+  std::optional<ImuOutputStatus> imu_output;  // the last report of the IMU's calibrated output
   std::uint64_t keep_alives_sent = 0;
   SessionFaults faults;
   std::optional<DeviceFault> device_fault;  // the first one, while it lasts
@@ -124,6 +125,12 @@ class GIMBAL_EXPORT Session {
   // Reads [offset, offset + length) of the IMU's stored calibration blob (length 0:
   // only its size, capacity and CRC), retrying on timeout like request().
   Result<ImuCalibrationReadback> read_imu_calibration(std::uint16_t offset, std::uint8_t length);
+
+  // Switches the IMU's calibrated output (imu_calibrated frames, full telemetry only)
+  // and returns the status the gateway reports after its Ack; its state says whether
+  // values stream (no calibration stored, one failing its check, not full telemetry).
+  // Errors as request(); Errc::device_nack "unsupported" from a gateway without it.
+  Result<ImuOutputStatus> set_imu_output(const ImuOutputConfig& config);
 
   // Reads and decodes until deadline_ns (returns early when `until_sample` and a
   // sample was completed). Not to be mixed with start_receiver().

@@ -4,6 +4,7 @@
 // Session layer: this is where raw wire units become SI (docs/protocol.md).
 // Pure and single-threaded: no I/O, no clock.
 
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -46,6 +47,12 @@ struct ImuSampleSi {
   double abs_p_temp_c = NAN, diff_p_temp_c = NAN;
   double abs_p_pa = NAN, diff_p_pa = NAN;
   double sent_data_set_num = NAN;   // gateway's count of complete IMU samples (wraps at 65536)
+  // The IMU's own calibrated values of this sample (imu_calibrated, full telemetry
+  // only), in float32 as it computed them; kNoSensor and NaN when none came.
+  std::uint8_t cal_gyro_sensor = kNoSensor;
+  std::uint8_t cal_accel_sensor = kNoSensor;
+  std::array<float, 3> gyro_cal_rad_s{NAN, NAN, NAN};
+  std::array<float, 3> accel_cal_m_s2{NAN, NAN, NAN};
 };
 
 // One servo tick: servo X is the time base (as in the gateway's reduced mode), with
@@ -80,6 +87,8 @@ struct AssemblerStats {
   std::uint64_t imu_samples = 0;     // distinct IMU samples seen
   std::uint64_t servo_x_lost = 0;    // gaps in servo X sample_seq
   std::uint64_t imu_lost = 0;        // gaps in the IMU data_index
+  std::uint64_t imu_calibrated = 0;  // imu_calibrated frames joined to their IMU sample
+  std::uint64_t imu_calibrated_unmatched = 0;  // no pending IMU sample with their data_index
 };
 
 // Feed decoded telemetry in arrival order; take completed samples with take().
@@ -91,6 +100,9 @@ class GIMBAL_EXPORT TelemetryAssembler {
   void feed(const ServoTelemetry& m);
   void feed(const ImuData& m);
   void feed(const ReducedSample& m);
+  // Joins the calibrated values to the pending IMU sample with the same data_index
+  // (the gateway sends them right after its imu_data frame).
+  void feed(const ImuCalibrated& m);
   // Completes every pending tick (end of stream).
   void finish();
 

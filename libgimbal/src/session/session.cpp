@@ -79,6 +79,8 @@ struct Session::Impl {
   std::uint8_t next_read_id = 0;
   std::optional<GatewayStatus> gw_status;
   std::optional<WatchdogStatus> wd_status;
+  std::optional<ImuOutputStatus> imu_output;
+  std::uint64_t imu_output_reports = 0;
   std::int64_t last_telemetry_ns = 0;
   std::array<std::int64_t, 2> last_servo_ns{};
   std::optional<std::uint32_t> last_t_us;  // raw gateway clock of the last telemetry
@@ -187,6 +189,11 @@ struct Session::Impl {
                                   (!wd_status || wd_status->state != WatchdogState::tripped || wd_status->trips != v.trips);
             if (new_trip && sent_reference.load()) ++faults.watchdog_trips;
             wd_status = v;
+          } else if constexpr (std::is_same_v<T, ImuOutputStatus>) {
+            imu_output = v;
+            ++imu_output_reports;
+          } else if constexpr (std::is_same_v<T, ImuCalibrated>) {
+            if (!reset_fault) assembler.feed(v);
           } else if constexpr (std::is_same_v<T, GatewayStatus>) {
             if (!clock_went_back(v.t_gateway_us) && !reset_fault) gw_status = v;
           } else if constexpr (std::is_same_v<T, ServoTelemetry> || std::is_same_v<T, ImuData> ||
@@ -461,6 +468,26 @@ Result<ImuCalibrationReadback> Session::read_imu_calibration(std::uint16_t offse
   return back;
 }
 
+Result<ImuOutputStatus> Session::set_imu_output(const ImuOutputConfig& config) {
+  Impl& s = *impl_;
+  std::uint64_t before = 0;
+  {
+    std::lock_guard lock(s.m);
+    before = s.imu_output_reports;
+  }
+  if (auto r = request(config); !r) return std::unexpected(r.error());
+  // The gateway sends the status right after its ack.
+  const std::int64_t deadline = s.clock.now_ns() + s.o.request_timeout_ms * kNsPerMs;
+  auto got = s.wait_for(deadline, [&] { return s.imu_output_reports > before; });
+  if (!got) return std::unexpected(got.error());
+  std::lock_guard lock(s.m);
+  if (!*got || !s.imu_output)
+    return imucal::fail(Errc::timeout, fmt::format("the gateway acked imu_output_config but sent no "
+                                                   "imu_output_status within {} ms",
+                                                   s.o.request_timeout_ms));
+  return *s.imu_output;
+}
+
 Result<void> Session::pump(std::int64_t deadline_ns, bool until_sample) {
   if (impl_->running) throw std::logic_error("Session::pump while the receiver thread runs");
   return impl_->pump(deadline_ns, until_sample);
@@ -519,6 +546,7 @@ LinkHealth Session::health() const {
   h.unknown_frames = s.unknown;
   h.gateway = s.gw_status;
   h.watchdog = s.wd_status;
+  h.imu_output = s.imu_output;
   h.keep_alives_sent = s.keep_alives.load();
   h.device_fault = s.device_fault(now_ns);
   h.faults = s.faults;

@@ -88,6 +88,19 @@ void TelemetryAssembler::feed(const ImuData& m) {
   advance(t);
 }
 
+void TelemetryAssembler::feed(const ImuCalibrated& m) {
+  for (auto it = imus_.rbegin(); it != imus_.rend(); ++it) {
+    if (it->data_index != m.data_index) continue;
+    it->cal_gyro_sensor = m.gyro_sensor;
+    it->cal_accel_sensor = m.accel_sensor;
+    it->gyro_cal_rad_s = m.gyro_rad_s;
+    it->accel_cal_m_s2 = m.accel_m_s2;
+    ++stats_.imu_calibrated;
+    return;
+  }
+  ++stats_.imu_calibrated_unmatched;  // its sample was emitted already, lost, or reduced mode
+}
+
 void TelemetryAssembler::feed(const ReducedSample& r) {
   if (!reduced_) {
     // Switching modes: what was pending belongs to the full-mode stream.

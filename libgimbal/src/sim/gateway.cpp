@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <limits>
 #include <string_view>
 #include <variant>
 
@@ -144,7 +145,16 @@ void Gateway::handle(const FrameView& f) {
               can_to_imu(encode_imu_calibration_data(d, can_layout_), f.seq);
             }
           },
-          [&](const ImuCalibrationCommit& m) { can_to_imu(encode_imu_calibration_commit(m, can_layout_), f.seq); },
+          [&](const ImuCalibrationCommit& m) {
+            can_to_imu(encode_imu_calibration_commit(m, can_layout_), f.seq);
+            queue(imu_output_status());  // the blob in use may have changed
+          },
+          [&](const ImuOutputConfig& m) {
+            // The IMU node's setting (the CAN frame for it is not modelled).
+            imu_output_ = m;
+            reply_ack(*type, f.seq, AckStatus::ok);
+            queue(imu_output_status());
+          },
           [&](const ImuCalibrationRead& m) {
             ImuCalibrationReadback r;
             r.transfer_id = m.transfer_id;
@@ -305,6 +315,10 @@ void Gateway::can_to_imu(const CanFrame& f, std::uint8_t uart_seq) {
     const std::span<const std::uint8_t> blob(imu_rx_blob_.data(), c->total_bytes);
     if (crc16_ccitt_false(blob) == c->blob_crc16) {
       imu_stored_blob_.assign(blob.begin(), blob.end());
+      // The gateway does not look into the blob; the IMU applies it only when it
+      // passes its own check.
+      auto decoded = decode_calibration_blob(imu_stored_blob_);
+      imu_blob_ = decoded ? std::optional<CalibrationBlob>(std::move(*decoded)) : std::nullopt;
       ack.status = AckStatus::ok;
     }
   }
@@ -337,6 +351,60 @@ void Gateway::imu_to_gateway(const CanFrame& f, std::uint8_t uart_seq) {
       break;
     default: break;
   }
+}
+
+ImuOutputStatus Gateway::imu_output_status() const {
+  ImuOutputStatus st;
+  st.calibrated = imu_output_.calibrated;
+  st.blob_crc16 = imu_stored_blob_.empty() ? 0 : crc16_ccitt_false(imu_stored_blob_);
+  if (!imu_output_.calibrated)
+    st.state = ImuOutputState::off;
+  else if (imu_stored_blob_.empty())
+    st.state = ImuOutputState::no_calibration;
+  else if (!imu_blob_)
+    st.state = ImuOutputState::invalid_calibration;
+  else if ((pending_link_ ? pending_link_->telemetry : telemetry_) != TelemetryMode::full)
+    st.state = ImuOutputState::not_full_telemetry;
+  else
+    st.state = ImuOutputState::streaming;
+  if (imu_output_.calibrated && imu_blob_) {
+    // A sample's answer tells which of the selected sensors the blob has.
+    const ImuCalibrated c = imu_calibrated(ImuSample{});
+    st.gyro_sensor = c.gyro_sensor;
+    st.accel_sensor = c.accel_sensor;
+  }
+  return st;
+}
+
+ImuCalibrated Gateway::imu_calibrated(const ImuSample& s) const {
+  constexpr float kNan = std::numeric_limits<float>::quiet_NaN();
+  ImuCalibrated c;
+  c.data_index = s.data_index;
+  c.gyro_rad_s = {kNan, kNan, kNan};
+  c.accel_m_s2 = {kNan, kNan, kNan};
+  if (!imu_blob_) return c;
+  const auto raw = [&](std::uint8_t index) {
+    const Vec3Lsb& v = index == kImuSensorAcc1   ? s.acc1_lsb
+                       : index == kImuSensorAcc2 ? s.acc2_lsb
+                       : index == kImuSensorGyr1 ? s.gyr1_lsb
+                                                 : s.gyr2_lsb;
+    return std::array<float, 3>{float(v[0]), float(v[1]), float(v[2])};  // int16 counts: exact in float32
+  };
+  const BlobSensor* acc = imu_blob_->find(imu_output_.accel_sensor);
+  const BlobSensor* gyr = imu_blob_->find(imu_output_.gyro_sensor);
+  std::array<float, 3> f{};
+  if (acc) {
+    f = CalibrationBlob::apply(*acc, raw(acc->index));
+    c.accel_sensor = acc->index;
+    c.accel_m_s2 = f;
+  }
+  // A g-sensitivity takes the selected accelerometer's calibrated value: without
+  // it in the blob the gyro cannot be calibrated either.
+  if (gyr && (!gyr->has_g_sensitivity || acc)) {
+    c.gyro_sensor = gyr->index;
+    c.gyro_rad_s = CalibrationBlob::apply(*gyr, raw(gyr->index), f);
+  }
+  return c;
 }
 
 std::optional<ServoReference> Gateway::square_wave_value(ServoId s, std::int64_t t_ns) {
@@ -462,9 +530,14 @@ void Gateway::tick() {
     return g;
   };
   ImuData imu_tm{};
-  for (auto& c : encode_imu_sample(imu_.sample(t, state_at), can_layout_)) {
+  const ImuSample imu_raw = imu_.sample(t, state_at);
+  bool imu_complete = false;
+  for (auto& c : encode_imu_sample(imu_raw, can_layout_)) {
     c.t_ns = t;
-    if (auto a = imu_asm_.push(c)) imu_tm = ImuData{t_us(a->t_first_ns), ++sent_data_set_num_, a->record};
+    if (auto a = imu_asm_.push(c)) {
+      imu_tm = ImuData{t_us(a->t_first_ns), ++sent_data_set_num_, a->record};
+      imu_complete = true;
+    }
   }
   ++stats_.imu_samples;
 
@@ -474,6 +547,8 @@ void Gateway::tick() {
         if (!silent_[0]) queue(servo_tm[0], t);
         if (!silent_[1]) queue(servo_tm[1], t);
         queue(imu_tm, t);
+        // The IMU's calibrated values of the same sample, computed from its own raw counts.
+        if (imu_complete && imu_output_.calibrated && imu_blob_) queue(imu_calibrated(imu_raw), t);
         break;
       case TelemetryMode::reduced:
         // A reduced sample needs both servos: none while either is silent.
@@ -540,10 +615,12 @@ void Gateway::take_tx(std::int64_t t_ns, std::vector<std::uint8_t>& out) {
   }
   if (pending_link_ && tx_.empty() && uart_next_start_ns() <= t_ns) {
     baud_ = pending_link_->baud_bps;
+    const bool changed = telemetry_ != pending_link_->telemetry;
     telemetry_ = pending_link_->telemetry;
     pending_link_.reset();
     uart_base_ns_ = t_ns;
     uart_bytes_ = 0;
+    if (changed && imu_output_.calibrated) queue(imu_output_status(), t_ns);
   }
 }
 

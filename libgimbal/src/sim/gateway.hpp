@@ -15,6 +15,7 @@
 #include <gimbal/can_codec.hpp>
 #include <gimbal/fault_injection.hpp>
 #include <gimbal/frame_codec.hpp>
+#include <gimbal/imu_calibration_blob.hpp>
 #include <gimbal/protocol.hpp>
 #include <gimbal/virtual_gimbal.hpp>
 
@@ -68,6 +69,9 @@ class Gateway {
   void can_to_imu(const CanFrame& f, std::uint8_t uart_seq);
   // The IMU node's answers on CAN (ack, read info and data), back to the UART.
   void imu_to_gateway(const CanFrame& f, std::uint8_t uart_seq);
+  // The IMU node's calibrated output: what it reports, and its values for one sample.
+  ImuOutputStatus imu_output_status() const;
+  ImuCalibrated imu_calibrated(const ImuSample& s) const;
   std::optional<ServoReference> square_wave_value(ServoId s, std::int64_t t_ns);
   std::uint32_t t_us(std::int64_t t_ns) const { return static_cast<std::uint32_t>((t_ns - epoch_ns_) / 1000); }
   void play_faults(std::int64_t t_ns);
@@ -114,6 +118,11 @@ class Gateway {
   std::vector<std::uint8_t> imu_rx_blob_ = std::vector<std::uint8_t>(kMaxCalibrationBlobBytes, 0);
   std::vector<std::uint8_t> imu_stored_blob_;
   std::optional<std::uint8_t> pending_commit_seq_;
+  // The stored blob as the IMU applies it (nullopt: none stored, or it fails its
+  // check), and the calibrated output asked for. The IMU keeps both through a
+  // gateway reset.
+  std::optional<CalibrationBlob> imu_blob_;
+  ImuOutputConfig imu_output_{};
   // A read being answered: the UART request's transfer id and the answer so far.
   std::optional<ImuCalibrationReadback> pending_read_;
 
