@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # gimbal-ctl upload over a PTY to gimbal-sim: the calibration stored, read back by a
-# second process, a blob too large for the IMU's storage, bad calibration files.
+# second process, the IMU's calibrated output recorded and compared with imucal-fit
+# apply, a blob too large for the IMU's storage, bad calibration files.
 # (The failure cases of the transfer itself are tests/gimbal/imu_upload_test.cpp.)
 # Usage: gimbal_upload.sh BIN_DIR
 set -uo pipefail
@@ -39,6 +40,11 @@ expect_text "--dry-run names size and sensors" "$tmp/dry.txt" \
 start_sim "$tmp/config.json"
 [[ -n $dev && -c $dev ]]
 check "gimbal-sim serves on a PTY" 0 $?
+# The IMU's calibrated output before any upload: refused before anything moves.
+"$bin/gimbal-ctl" -d "$dev" manual --value 10 --time 0.2 --no-live-feed --calibrated --log "$tmp/none.csv" >"$tmp/nocal.txt" 2>&1
+check "--calibrated without a stored calibration exits 1" 1 $?
+expect_text "--calibrated: says the IMU holds none" "$tmp/nocal.txt" \
+  '^gimbal-ctl: --calibrated: the IMU holds no calibration \(gimbal-ctl upload CAL.json\)$'
 "$bin/gimbal-ctl" -d "$dev" upload "$tmp/cal.json" >"$tmp/up.txt" 2>"$tmp/up_err.txt"
 check "upload exits 0" 0 $?
 expect_text "upload reports the read-back" "$tmp/up.txt" \
@@ -57,6 +63,47 @@ want = float(sys.argv[2])
 sys.exit(0 if abs(stored - want) <= abs(want) * 2**-23 else 1)  # float32 rounding and 9 printed digits
 PY
 check "--show: acc1 M(0,0) is the file's value rounded to float32 ($m00)" 0 $?
+# End to end: the IMU's own calibrated values, recorded beside the raw counts, equal
+# imucal-fit apply of the same raw counts with the same file to float32 precision
+# (--link-lost-ms 1000: a loaded machine must not stop the run).
+"$bin/gimbal-ctl" -d "$dev" --link-lost-ms 1000 manual --servo both --mode rate --value 90 --time 2 --no-live-feed --calibrated \
+  --log "$tmp/cal_run.csv" >"$tmp/cal_run.txt" 2>&1
+check "manual --calibrated records" 0 $?
+expect_text "the log has the calibrated columns" "$tmp/cal_run.csv" ',gyr1_cal_x,gyr1_cal_y,gyr1_cal_z,acc1_cal_x,acc1_cal_y,acc1_cal_z$'
+"$bin/imucal-fit" apply -q "$tmp/cal.json" "$tmp/cal_run.csv" -o "$tmp/applied.csv" 2>"$tmp/apply_err.txt"
+check "imucal-fit apply of the recorded raw columns" 0 $?
+python3 - "$tmp/cal.json" "$tmp/cal_run.csv" "$tmp/applied.csv" >"$tmp/compare.txt" 2>&1 <<'PY'
+import csv, json, math, sys
+cal = json.load(open(sys.argv[1]))["sensors"]
+def rows(path):
+    lines = [l for l in open(path) if not l.startswith("#")]
+    return list(csv.DictReader(lines))
+run, applied = rows(sys.argv[2]), {r["t"]: r for r in rows(sys.argv[3])}
+u = 2.0 ** -24  # float32: M, b rounded, each product and each of three sums: 5u
+n, worst = 0, 0.0
+for r in run:
+    a = applied.get(r["t"])
+    if a is None or r["gyr1_cal_x"] == "" or a["gyr1_x_rad_s"] in ("", "nan"):
+        continue
+    for s, unit in (("gyr1", "rad_s"), ("acc1", "m_s2")):
+        M, b = cal[s]["matrix"], cal[s]["offset"]
+        raw = [float(r[f"{s}_{ax}"]) for ax in "xyz"]
+        for i, ax in enumerate("xyz"):
+            bound = 5 * u * (sum(abs(M[i][j]) * abs(raw[j]) for j in range(3)) + abs(b[i]))
+            diff = abs(float(r[f"{s}_cal_{ax}"]) - float(a[f"{s}_{ax}_{unit}"]))
+            worst = max(worst, diff / bound)
+            if diff > bound:
+                sys.exit(f"t={r['t']} {s}_{ax}: IMU {r[f'{s}_cal_{ax}']}, apply {a[f'{s}_{ax}_{unit}']}, bound {bound:.3g}")
+    n += 1
+print(f"{n} samples compared, largest difference {worst:.2f} of the float32 bound")
+sys.exit(0 if n >= 400 and worst > 0 else 1)
+PY
+check "the IMU's calibrated gyr1 and acc1 equal imucal-fit apply to float32 precision" 0 $?
+cat "$tmp/compare.txt"
+"$bin/gimbal-ctl" -d "$dev" --telemetry reduced manual --value 10 --time 0.2 --no-live-feed --calibrated --log "$tmp/red.csv" \
+  >"$tmp/red.txt" 2>&1
+check "--calibrated in reduced telemetry exits 1" 1 $?
+expect_text "--calibrated: says it needs full telemetry" "$tmp/red.txt" 'calibrated values come in full telemetry only'
 "$bin/gimbal-ctl" -d "$dev" upload "$tmp/cal.json" >"$tmp/up2.txt" 2>&1
 check "a second upload exits 0" 0 $?
 expect_text "a second upload names what it replaced" "$tmp/up2.txt" \

@@ -133,6 +133,8 @@ struct RecordFlags {
   bool force = false;    // --force: replace existing files
   bool no_live_feed = false;  // --no-live-feed: publish nothing for `monitor --attach`
   std::string note;
+  std::string calibrated;  // --calibrated GYRO,ACCEL: the IMU's calibrated output into the log
+  bool calibrated_given = false;
 };
 void add_record_flags(CLI::App& app, RecordFlags& f);
 

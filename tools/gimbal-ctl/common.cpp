@@ -384,7 +384,40 @@ void add_record_flags(CLI::App& app, RecordFlags& f) {
   app.add_flag("--force", f.force, "replace an existing log or Matlab file (refused otherwise)");
   app.add_flag("--no-live-feed", f.no_live_feed, "do not publish the telemetry for `gimbal-ctl monitor --attach`");
   app.add_option("--note", f.note, "free text for the log's `note` metadata");
+  app.add_option_function<std::string>(
+         "--calibrated", [&f](const std::string& v) { f.calibrated = v, f.calibrated_given = true; },
+         "also record the IMU's own calibrated values (its uploaded calibration, float32) as the columns "
+         "GYRO_cal_x..z (rad/s) and ACCEL_cal_x..z (m/s^2); without a value: gyr1,acc1. Needs full telemetry")
+      ->expected(0, 1)
+      ->type_name("GYRO,ACCEL");
 }
+
+namespace {
+
+// "gyr1,acc1" (also for ""); nullopt for other names.
+std::optional<gimbal::ImuOutputConfig> parse_calibrated_output(const std::string& text) {
+  const std::string v = text.empty() ? "gyr1,acc1" : text;
+  const auto comma = v.find(',');
+  if (comma == std::string::npos) return std::nullopt;
+  const std::string g = v.substr(0, comma), a = v.substr(comma + 1);
+  gimbal::ImuOutputConfig c;
+  c.calibrated = true;
+  if (g == "gyr1")
+    c.gyro_sensor = gimbal::kImuSensorGyr1;
+  else if (g == "gyr2")
+    c.gyro_sensor = gimbal::kImuSensorGyr2;
+  else
+    return std::nullopt;
+  if (a == "acc1")
+    c.accel_sensor = gimbal::kImuSensorAcc1;
+  else if (a == "acc2")
+    c.accel_sensor = gimbal::kImuSensorAcc2;
+  else
+    return std::nullopt;
+  return c;
+}
+
+}  // namespace
 
 namespace {
 
@@ -449,9 +482,59 @@ int run_motion(const Globals& g, const Settings& s, const RecordFlags& rec, cons
     error("--matlab needs a recording (drop --no-log)");
     return cli::kUsage;
   }
+  std::optional<gimbal::ImuOutputConfig> calibrated;
+  if (rec.calibrated_given) {
+    calibrated = parse_calibrated_output(rec.calibrated);
+    if (!calibrated) {
+      error(fmt::format("--calibrated {}: give GYRO,ACCEL with GYRO gyr1 or gyr2 and ACCEL acc1 or acc2",
+                        rec.calibrated));
+      return cli::kUsage;
+    }
+    if (rec.no_log) {
+      error("--calibrated needs a recording (drop --no-log)");
+      return cli::kUsage;
+    }
+  }
   auto conn = open_connection(g, s);
   if (!conn) return cli::kRuntimeFailure;
   if (const int sig = cli::pending_signal()) return 128 + sig;
+  if (calibrated) {
+    // Before anything moves: the IMU must hold a valid calibration and stream it.
+    auto st = conn->session().set_imu_output(*calibrated);
+    if (!st) {
+      error(fmt::format("--calibrated: {}", st.error().what()));
+      return cli::kRuntimeFailure;
+    }
+    const auto names = gimbal::calibrated_columns(*calibrated);
+    std::string problem;
+    switch (st->state) {
+      case gimbal::ImuOutputState::streaming:
+        break;
+      case gimbal::ImuOutputState::no_calibration:
+        problem = "the IMU holds no calibration (gimbal-ctl upload CAL.json)";
+        break;
+      case gimbal::ImuOutputState::invalid_calibration:
+        problem =
+            fmt::format("the IMU's stored calibration (CRC 0x{:04X}) fails its check: upload it again", st->blob_crc16);
+        break;
+      case gimbal::ImuOutputState::not_full_telemetry:
+        problem = "calibrated values come in full telemetry only (500 kbaud or more; --telemetry full)";
+        break;
+      case gimbal::ImuOutputState::off:
+        problem = "the IMU did not switch its calibrated output on";
+        break;
+    }
+    if (problem.empty() && st->gyro_sensor != calibrated->gyro_sensor)
+      problem = fmt::format("the IMU's calibration has no {}", names[0].substr(0, 4));
+    if (problem.empty() && st->accel_sensor != calibrated->accel_sensor)
+      problem = fmt::format("the IMU's calibration has no {}", names[3].substr(0, 4));
+    if (!problem.empty()) {
+      (void)conn->session().set_imu_output(gimbal::ImuOutputConfig{});  // leave it as it was
+      error("--calibrated: " + problem);
+      return cli::kRuntimeFailure;
+    }
+    debug(g, fmt::format("IMU calibrated output on (calibration CRC 0x{:04X})", st->blob_crc16));
+  }
 
   // Declared before the recorder, whose drain thread publishes on it: destroyed after it.
   const std::unique_ptr<gimbal::LiveFeed> feed = rec.no_live_feed ? nullptr : open_live_feed(g, s, *conn, job);
@@ -464,6 +547,7 @@ int run_motion(const Globals& g, const Settings& s, const RecordFlags& rec, cons
     ro->zero = s.zero;
     ro->created = gimbal::iso8601_utc(now);
     ro->set_telemetry(conn->session().telemetry_mode());
+    ro->calibrated = calibrated;
     auto r = gimbal::Recorder::open(*ro);
     if (!r) {
       error(r.error().what());
@@ -593,6 +677,8 @@ int run_motion(const Globals& g, const Settings& s, const RecordFlags& rec, cons
     std::cerr << faults << "\n";
   else
     info(g, faults);
+  // The IMU's calibrated output back off (it keeps the setting otherwise); best effort.
+  if (calibrated && code == cli::kOk) (void)conn->session().set_imu_output(gimbal::ImuOutputConfig{});
   if (recorder) {
     (void)recorder->mark("stop", std::string(gimbal::to_string(run.reason)));
     auto sum = recorder->close();

@@ -48,6 +48,9 @@ struct RecorderOptions {
   // 1 in full telemetry, 2 in reduced (a row per second servo sample). Written as
   // `imu_index_step` when not 1, so a reader does not count the skipped samples as lost.
   int imu_index_step = 1;
+  // The IMU's calibrated output was switched on with this selection: its values go
+  // into calibrated_columns() after the standard ones (NaN where a row has none).
+  std::optional<ImuOutputConfig> calibrated;
 
   // rate_hz and imu_index_step of the rows the gateway sends in this mode.
   GIMBAL_EXPORT void set_telemetry(TelemetryMode mode);
@@ -68,6 +71,13 @@ struct RecorderSummary {
 
 // The row layout: standard_columns() order.
 GIMBAL_EXPORT std::vector<std::string> recorder_columns();
+// The columns of the IMU's calibrated output (log-format.md allows unknown columns):
+// `<gyro>_cal_{x,y,z}` in rad/s, then `<accel>_cal_{x,y,z}` in m/s², the sensors
+// named as in the log ("gyr1_cal_x", …, "acc1_cal_z").
+GIMBAL_EXPORT std::vector<std::string> calibrated_columns(const ImuOutputConfig& c);
+// Appends a sample's calibrated values in calibrated_columns(c) order: NaN for a
+// sensor the sample does not carry.
+GIMBAL_EXPORT void append_calibrated(const TelemetrySample& s, const ImuOutputConfig& c, std::vector<double>& row);
 // One sample → values in recorder_columns() order; t relative to t0_device_s.
 GIMBAL_EXPORT std::vector<double> to_row(const TelemetrySample& s, double t0_device_s, const ZeroOffsets& zero);
 // "2024-05-01T12:34:56Z" for a system-clock time.

@@ -14,9 +14,10 @@
 
 #include <fmt/format.h>
 #include <gimbal/recorder.hpp>
-#include <imucal/run_log.hpp>
 #include <gimbal/version.hpp>
 #include <imucal/output_file.hpp>
+#include <imucal/run_log.hpp>
+#include <imucal/sensors.hpp>
 
 namespace gimbal {
 
@@ -26,6 +27,9 @@ std::optional<std::string> RecorderOptions::validate() const {
   if (!(flush_interval_s > 0)) return "flush_interval_s must be > 0";
   if (!std::isfinite(zero.x_rad) || !std::isfinite(zero.y_rad)) return "zero offsets must be finite";
   if (imu_index_step < 1) return "imu_index_step must be >= 1";
+  if (calibrated && !((calibrated->gyro_sensor == kImuSensorGyr1 || calibrated->gyro_sensor == kImuSensorGyr2) &&
+                      (calibrated->accel_sensor == kImuSensorAcc1 || calibrated->accel_sensor == kImuSensorAcc2)))
+    return "calibrated: the gyro must be gyr1 or gyr2, the accelerometer acc1 or acc2";
   for (const auto* s : {&device, &profile, &imu, &note, &created})
     if (s->find_first_of("\r\n") != std::string::npos) return "metadata values must not hold line breaks";
   return std::nullopt;
@@ -48,6 +52,23 @@ std::vector<std::string> recorder_columns() {
   std::vector<std::string> out;
   for (auto c : imucal::standard_columns()) out.emplace_back(c);
   return out;
+}
+
+std::vector<std::string> calibrated_columns(const ImuOutputConfig& c) {
+  const auto known = imucal::known_sensors();
+  std::vector<std::string> out;
+  for (std::uint8_t index : {c.gyro_sensor, c.accel_sensor})
+    for (char axis : {'x', 'y', 'z'})
+      out.push_back(fmt::format("{}_cal_{}", index < known.size() ? known[index].name : "unknown", axis));
+  return out;
+}
+
+void append_calibrated(const TelemetrySample& s, const ImuOutputConfig& c, std::vector<double>& row) {
+  const ImuSampleSi& m = s.imu;
+  const bool gyro = m.valid && m.cal_gyro_sensor == c.gyro_sensor;
+  const bool accel = m.valid && m.cal_accel_sensor == c.accel_sensor;
+  for (float v : m.gyro_cal_rad_s) row.push_back(gyro ? static_cast<double>(v) : NAN);
+  for (float v : m.accel_cal_m_s2) row.push_back(accel ? static_cast<double>(v) : NAN);
 }
 
 namespace {
@@ -255,7 +276,8 @@ struct Recorder::Impl {
       gap_reason.reset();
     }
     last_row_wall_ns = now_wall_ns;
-    const auto row = to_row(s, *t0, o.zero);
+    auto row = to_row(s, *t0, o.zero);
+    if (o.calibrated) append_calibrated(s, *o.calibrated, row);
     if (auto r = writer.write_row(row); !r) return r;
     last_is_stop = false;
     ++sum.rows;
@@ -321,7 +343,10 @@ Result<std::unique_ptr<Recorder>> Recorder::open(const RecorderOptions& options)
                           options.csv_path.string());
     ::close(fd);
   }
-  if (auto r = impl->writer.open(options.csv_path, meta, recorder_columns()); !r) return std::unexpected(r.error());
+  auto columns = recorder_columns();
+  if (options.calibrated)
+    for (auto& c : calibrated_columns(*options.calibrated)) columns.push_back(std::move(c));
+  if (auto r = impl->writer.open(options.csv_path, meta, columns); !r) return std::unexpected(r.error());
   impl->sum.csv_path = options.csv_path;
   return std::unique_ptr<Recorder>(new Recorder(std::move(impl)));
 }
