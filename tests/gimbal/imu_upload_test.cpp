@@ -263,6 +263,30 @@ int expect_streamed_from(const std::vector<TelemetrySample>& samples, const Cali
   return n;
 }
 
+TEST(ImuCalibratedOutput, TheAssemblerJoinsValuesToTheSampleOfTheirDataIndex) {
+  TelemetryAssembler a;
+  ServoState x;
+  x.sample_seq = 1;
+  ImuData imu;
+  imu.t_gateway_us = 1'000'100;
+  imu.sample.data_index = 5;
+  a.feed(ServoTelemetry{ServoId::x, 1'000'000, x});
+  a.feed(ServoTelemetry{ServoId::y, 1'000'050, x});
+  a.feed(imu);
+  a.feed(ImuCalibrated{5, kImuSensorGyr1, kImuSensorAcc2, {1, 2, 3}, {4, 5, 6}});
+  a.feed(ImuCalibrated{9, kImuSensorGyr1, kImuSensorAcc2, {7, 7, 7}, {7, 7, 7}});  // no sample 9
+  a.finish();
+  std::vector<TelemetrySample> out;
+  ASSERT_EQ(a.take(out), 1u);
+  EXPECT_EQ(out[0].imu.data_index, 5);
+  EXPECT_EQ(out[0].imu.cal_gyro_sensor, kImuSensorGyr1);
+  EXPECT_EQ(out[0].imu.cal_accel_sensor, kImuSensorAcc2);
+  EXPECT_EQ(out[0].imu.gyro_cal_rad_s, (std::array<float, 3>{1, 2, 3}));
+  EXPECT_EQ(out[0].imu.accel_cal_m_s2, (std::array<float, 3>{4, 5, 6}));
+  EXPECT_EQ(a.stats().imu_calibrated, 1u);
+  EXPECT_EQ(a.stats().imu_calibrated_unmatched, 1u);
+}
+
 TEST(ImuCalibratedOutput, AgreesWithTheCorrectorInDoubleToFloat32Precision) {
   UploadRig u;
   const imucal::Calibration cal = truth_calibration(u.rig);

@@ -292,6 +292,42 @@ TEST(Recorder, ReducedTelemetryWritesItsRowRateAndIndexStep) {
   EXPECT_EQ(o.imu_index_step, 1);
 }
 
+TEST(Recorder, CalibratedColumnsKeepTheIMUsFloat32ValuesExactly) {
+  TempDir dir;
+  RecorderOptions o;
+  o.csv_path = dir.path / "run.csv";
+  o.calibrated = ImuOutputConfig{true, kImuSensorGyr2, kImuSensorAcc1};
+  EXPECT_EQ(calibrated_columns(*o.calibrated), (std::vector<std::string>{"gyr2_cal_x", "gyr2_cal_y", "gyr2_cal_z",
+                                                                         "acc1_cal_x", "acc1_cal_y", "acc1_cal_z"}));
+  auto rec = Recorder::open(o);
+  ASSERT_TRUE(rec);
+  TelemetrySample with = sample(0), other = sample(2), none = sample(4);
+  with.imu.cal_gyro_sensor = kImuSensorGyr2;
+  with.imu.cal_accel_sensor = kImuSensorAcc1;
+  with.imu.gyro_cal_rad_s = {0.1f, -1.0e-7f, 3.0000002f};  // digits a short format would lose
+  with.imu.accel_cal_m_s2 = {9.80665f, -0.0f, 1.0f / 3.0f};
+  other.imu.cal_gyro_sensor = kImuSensorGyr1;  // not the selected gyro: empty
+  other.imu.cal_accel_sensor = kImuSensorAcc1;
+  other.imu.accel_cal_m_s2 = {1, 2, 3};
+  ASSERT_TRUE((*rec)->add(std::vector<TelemetrySample>{with, other, none}));
+  ASSERT_TRUE((*rec)->close());
+  auto log = imucal::read_run_log(o.csv_path);
+  ASSERT_TRUE(log) << log.error().what();
+  ASSERT_EQ(log->rows(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    const std::string ax(1, "xyz"[i]);
+    EXPECT_EQ(log->at("gyr2_cal_" + ax)[0], double(with.imu.gyro_cal_rad_s[static_cast<std::size_t>(i)]));
+    EXPECT_EQ(log->at("acc1_cal_" + ax)[0], double(with.imu.accel_cal_m_s2[static_cast<std::size_t>(i)]));
+    EXPECT_TRUE(std::isnan(log->at("gyr2_cal_" + ax)[1]));
+    EXPECT_EQ(log->at("acc1_cal_" + ax)[1], i + 1.0);
+    EXPECT_TRUE(std::isnan(log->at("gyr2_cal_" + ax)[2]));
+    EXPECT_TRUE(std::isnan(log->at("acc1_cal_" + ax)[2]));
+  }
+  EXPECT_EQ(log->at("gyr1_x")[0], 1.0);  // the standard columns are unchanged
+  o.calibrated->accel_sensor = kImuSensorGyr1;
+  EXPECT_TRUE(o.validate().has_value());
+}
+
 TEST(Recorder, MatlabNamesMustBeRunnableIdentifiersThatShadowNothing) {
   EXPECT_EQ(matlab_name_problem("out/gimbal_20240501_120000.m"), std::nullopt);
   EXPECT_EQ(matlab_name_problem("calib_run_3.m"), std::nullopt);
