@@ -384,6 +384,37 @@ TEST(ImuCalibratedOutput, EveryFailedUploadLeavesThePreviousCalibrationStreaming
   EXPECT_GE(expect_streamed_from(record(*u.session, 0.2), eb->blob), 40);
 }
 
+TEST(ImuCalibratedOutput, AGSensitivityTakesTheStreamedAccelerometer) {
+  UploadRig u;
+  imucal::Calibration c = truth_calibration(u.rig);
+  imucal::SensorTerms t;
+  t.g_sensitivity = (Eigen::Matrix3d() << 2e-3, -1e-3, 5e-4, 0, 1e-3, 0, -2e-3, 0, 3e-3).finished();
+  imucal::set_sensor_terms(c.sensors.at("gyr1"), t);
+  auto e = encode_calibration_blob(c);
+  ASSERT_TRUE(e) << e.error().what();
+  const BlobSensor& g = *e->blob.find(kImuSensorGyr1);
+  const BlobSensor& a = *e->blob.find(kImuSensorAcc1);
+  ASSERT_TRUE(g.has_g_sensitivity);
+  ASSERT_TRUE(upload_imu_calibration(*u.session, e->bytes));
+  ASSERT_EQ(u.session->set_imu_output({true, kImuSensorGyr1, kImuSensorAcc1})->state, ImuOutputState::streaming);
+  int n = 0;
+  for (const auto& s : record(*u.session, 0.2)) {
+    if (!s.imu.fresh) continue;
+    const auto f = CalibrationBlob::apply(a, f32(s.imu.acc1_lsb));
+    EXPECT_EQ(s.imu.gyro_cal_rad_s, CalibrationBlob::apply(g, f32(s.imu.gyr1_lsb), f));
+    // G·f is there: about 2e-2 rad/s with gravity along some axis, far above float32 rounding.
+    EXPECT_NE(s.imu.gyro_cal_rad_s, CalibrationBlob::apply(g, f32(s.imu.gyr1_lsb)));
+    ++n;
+  }
+  EXPECT_GE(n, 40);
+  // The same gyro without its accelerometer in the blob cannot be calibrated.
+  c.sensors.erase("acc1");
+  e = encode_calibration_blob(c);
+  ASSERT_TRUE(e && upload_imu_calibration(*u.session, e->bytes));
+  EXPECT_EQ(u.session->health().imu_output->gyro_sensor, kNoSensor);
+  EXPECT_EQ(u.session->health().imu_output->accel_sensor, kNoSensor);
+}
+
 TEST(ImuCalibratedOutput, NoValuesWithoutAValidBlobOrInReducedTelemetry) {
   UploadRig u;
   ASSERT_TRUE(upload_imu_calibration(*u.session, test_blob(200, 3)));  // stored, but no "GC" blob
