@@ -55,7 +55,7 @@ if(GIMBALCAL_BUILD_TOOLS)
     get_filename_component(_n ${_t} NAME_WE)
     add_test(NAME cli.${_n} COMMAND bash ${_t} ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
     set_tests_properties(cli.${_n} PROPERTIES LABELS system TIMEOUT 300)
-    if(_n STREQUAL "gimbal_ctl" OR _n STREQUAL "gimbal_sim" OR _n STREQUAL "gimbal_upload")
+    if(_n STREQUAL "gimbal_ctl" OR _n STREQUAL "gimbal_sim" OR _n STREQUAL "gimbal_upload" OR _n STREQUAL "gimbal_identify")
       # gimbal-ctl's streaming loop over the in-process gimbal and gimbal-sim's server thread.
       set_tests_properties(cli.${_n} PROPERTIES LABELS "system;threads")
     endif()

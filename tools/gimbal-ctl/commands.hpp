@@ -169,5 +169,6 @@ Command add_chirp_command(CLI::App& parent, Globals& g);
 Command add_monitor_command(CLI::App& parent, Globals& g);
 Command add_stop_command(CLI::App& parent, Globals& g);
 Command add_upload_command(CLI::App& parent, Globals& g);
+Command add_identify_command(CLI::App& parent, Globals& g);
 
 }  // namespace gimbal_ctl

@@ -69,10 +69,9 @@ int main(int argc, char** argv) {
              "  gimbal-ctl -d /dev/ttyUSB0@1000000 stop\n");
 
   std::vector<Command> commands = {
-      add_list_command(app, g),   add_status_command(app, g), add_send_command(app, g),
-      add_zero_command(app, g),   add_manual_command(app, g), add_run_command(app, g),
-      add_chirp_command(app, g),  add_monitor_command(app, g), add_stop_command(app, g),
-      add_upload_command(app, g),
+      add_list_command(app, g),   add_status_command(app, g), add_send_command(app, g),     add_zero_command(app, g),
+      add_manual_command(app, g), add_run_command(app, g),    add_chirp_command(app, g),    add_monitor_command(app, g),
+      add_stop_command(app, g),   add_upload_command(app, g), add_identify_command(app, g),
   };
   if (const int rc = cli::parse(app, argc, argv); rc >= 0) return rc;
   cli::install_signal_flag();
