@@ -85,7 +85,7 @@ GIMBAL_EXPORT double second_order_bandwidth_hz(double wn_rad_s, double zeta) noe
 // Weighted nonlinear least squares (Levenberg–Marquardt, several starts) on the
 // complex points with coherence ≥ min_coherence (at least 5). order 2 or 1 fits that
 // model; 0 fits both and keeps the second order only when its extra parameter is
-// significant (F-test, ≈ 95 %) and ζ < 2 (a loop with a far real pole, e.g. a PI
+// significant (F-test, ≈ 95 %), ζ < 1.5 and ωn known to 10 % (a loop with a far real pole, e.g. a PI
 // whose zero cancels the motor pole, is a first order plus delay: the second-order
 // fit then trades the far pole against the delay and determines neither).
 GIMBAL_EXPORT imucal::Result<RateLoopModel> fit_rate_loop(std::span<const FrfPoint> points, double min_coherence = 0.5,

@@ -296,10 +296,11 @@ imucal::Result<RateLoopModel> fit_rate_loop(std::span<const FrfPoint> all, doubl
     m = fit_order(pts, order);
   } else {
     const RateLoopModel m2 = fit_order(pts, 2), m1 = fit_order(pts, 1);
-    // The second pole must earn its parameter (F-test at about 95 %), and a ζ this far
-    // above 1 is a far real pole the delay already stands for.
+    // The second pole must earn its parameter (F-test at about 95 %) and be determined:
+    // an overdamped ζ with a loose ωn is a far real pole the delay already stands for.
     const double dof2 = static_cast<double>(2 * pts.size() - 4);
-    const bool second = m2.zeta < 2.0 && (m1.chi2 - m2.chi2) / (m2.chi2 / dof2) > 4.0;
+    const bool second =
+        m2.zeta < 1.5 && m2.sigma[1] < 0.1 * m2.wn_rad_s && (m1.chi2 - m2.chi2) / (m2.chi2 / dof2) > 4.0;
     m = second ? m2 : m1;
   }
   if (!std::isfinite(m.bandwidth_hz) || !std::isfinite(m.delay_s))
