@@ -106,9 +106,11 @@ Command add_identify_command(CLI::App& parent, Globals& g) {
   app->footer(
       "Drives each servo in rate mode: offset + multisine at each level of --levels-deg-s2 for (1 + --periods) "
       "periods, the other servo held at rate 0. The frequency response from the echoed rate reference to the "
-      "measured rate is fitted with K*wn^2/(s^2+2*zeta*wn*s+wn^2)*exp(-s*T) on the largest level that does "
-      "not saturate; the level that does gives the acceleration limit. With --device sim the JSON also holds "
+      "measured rate is fitted with K*wn^2/(s^2+2*zeta*wn*s+wn^2)*exp(-s*T), or K*wn/(s+wn)*exp(-s*T) when the "
+      "second pole is not determined, on the levels below the first that saturates; that one gives the "
+      "acceleration limit. With --device sim the JSON also holds "
       "the virtual gimbal's truth. Every exit path stops the servos (the `run` machinery).\n"
+      "Exit codes as for `run`, and 3 when a servo's model cannot be fitted (the JSON is still written).\n"
       "\nExamples:\n  gimbal-ctl -d sim identify --servo y -o ident.json --report ident/\n"
       "  gimbal-ctl run --check my_profile.txt --ident ident.json\n");
   return {
