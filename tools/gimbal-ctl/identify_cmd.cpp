@@ -259,7 +259,8 @@ Command add_identify_command(CLI::App& parent, Globals& g) {
           const imucal::RunLog::Column* cur = log->find(ax + "_current");
           // The block starts at the first row whose echoed reference left 0 (it is held at 0 before).
           std::size_t start = 0;
-          while (start < ref.size() && ref[start] == 0.0) ++start;
+          while (start < ref.size() && !(std::abs(ref[start]) > 0.0)) ++start;
+          const auto& t = log->at("t");
           IdentAxisReport rep;
           rep.axis = p.axis;
           std::vector<gimbal::LevelReport> levels;
@@ -271,6 +272,15 @@ Command add_identify_command(CLI::App& parent, Globals& g) {
                                 ref.size()));
               return cli::kRuntimeFailure;
             }
+            // Whole periods need every sample: a lost row would shift the rest by one.
+            for (std::size_t k = a + 1; k < a + n; ++k)
+              if (!(t[k] - t[k - 1] < 1.5 / fs_hz) || !std::isfinite(ref[k]) || !std::isfinite(meas[k])) {
+                error(
+                    fmt::format("identify: servo {} level {}: the recording misses samples at t = {:.3f} s (a lost "
+                                "or empty row); run again",
+                                ax, li + 1, t[k]));
+                return cli::kRuntimeFailure;
+              }
             std::vector<double> u(n), y(n);
             gimbal::LevelReport lv;
             for (std::size_t k = 0; k < n; ++k) {
