@@ -125,6 +125,20 @@ TEST(Identification, PeakAccelOfARampIsItsSlope) {
   EXPECT_NEAR(peak_accel(w, kFs), 3.0, 1e-9);
 }
 
+// A noisy sine of 2 Hz and 3 rad/s over 4 periods: A·ω = 37.7 rad/s², the noise
+// (0.005 rad/s per sample, the sim's 0.3 deg/s) averaged and band-limited out of the peak.
+TEST(Identification, PeriodicPeakAccelSeesThroughTheNoise) {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.005);
+  std::vector<double> y(4 * 250);
+  for (std::size_t k = 0; k < y.size(); ++k)
+    y[k] = 1.0 + 3.0 * std::sin(kTwoPi * 2.0 * static_cast<double>(k) / kFs) + noise(rng);
+  const double want = 3.0 * kTwoPi * 2.0;
+  EXPECT_NEAR(periodic_peak_accel(y, kFs, 250, 100.0), want, 0.02 * want);
+  // The sample differences alone are off by the noise: 0.005·√2·250 ≈ 1.8 rad/s² per sample.
+  EXPECT_GT(std::abs(peak_accel(y, kFs) - want), 0.02 * want);
+}
+
 // The sim's rate loop from its parameters: the PI's integral makes the DC gain 1;
 // with the default gains ki/kp = 1/τ_m cancels the motor pole, leaving about one
 // pole at ω_nl·kp/(1000·τ_m) + 1/τ_m + β − 1/τ_m ≈ 90.6 rad/s (14.4 Hz).
