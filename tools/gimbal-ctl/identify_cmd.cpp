@@ -358,13 +358,18 @@ Command add_identify_command(CLI::App& parent, Globals& g) {
           else
             axj["accel_limit_rad_s2"] = nullptr;
           axj["accel_limit_at_least_rad_s2"] = seen;
-          axj["saturation"] = sat != levels.end()
-                                  ? fmt::format(
-                                        "level {} ({:.0f} deg/s^2 commanded): the acceleration stays at "
-                                        "{:.0f} deg/s^2",
-                                        sat - levels.begin() + 1, sat->peak_accel_cmd_rad_s2 * gimbal::kRadToDeg,
-                                        sat->peak_accel_rad_s2 * gimbal::kRadToDeg)
-                                  : "none seen: accel_limit_rad_s2 unknown, at least accel_limit_at_least_rad_s2";
+          axj["saturation"] =
+              sat != levels.end()
+                  ? fmt::format(
+                        "level {} ({:.0f} deg/s^2 commanded): the acceleration stays at "
+                        "{:.0f} deg/s^2 (predicted {:.0f}){}",
+                        sat - levels.begin() + 1, sat->peak_accel_cmd_rad_s2 * gimbal::kRadToDeg,
+                        sat->peak_accel_rad_s2 * gimbal::kRadToDeg,
+                        predicted[static_cast<std::size_t>(sat - levels.begin())] * gimbal::kRadToDeg,
+                        sat->peak_current_a > 0
+                            ? fmt::format(", the current at {:.2f} A (the current limit)", sat->peak_current_a)
+                            : std::string())
+                  : "none seen: accel_limit_rad_s2 unknown, at least accel_limit_at_least_rad_s2";
           // Not measured: the firmware's rate clamp is above what identify commands.
           axj["rate_limit_rad_s"] = s->limits.rate_limit_rad_s();
           axj["rate_limit_source"] = "configured limit (not measured)";
