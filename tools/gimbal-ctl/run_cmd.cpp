@@ -161,8 +161,8 @@ Command add_run_command(CLI::App& parent, Globals& g) {
                                          profile->kind == gimbal::ProfileKind::periodic ? "row" : "sample", is.row,
                                          is.what);
               if (!issues.empty()) {
-                error(fmt::format("{}: {} problems: the servos cannot follow the profile as written", path,
-                                  issues.size()));
+                error(fmt::format("{}: {} {}: the servos cannot follow the profile as written", path, issues.size(),
+                                  issues.size() == 1 ? "problem" : "problems"));
                 return cli::kRuntimeFailure;
               }
               std::cout << fmt::format("{}: the servos can follow every row\n", path);
