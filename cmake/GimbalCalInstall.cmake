@@ -27,6 +27,23 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/GimbalCalConfigVersion.cm
 install(FILES ${PROJECT_BINARY_DIR}/GimbalCalConfig.cmake ${PROJECT_BINARY_DIR}/GimbalCalConfigVersion.cmake
   DESTINATION ${GIMBALCAL_CMAKE_DIR})
 
+# The .pc files find the prefix from where they lie (${pcfiledir}), so an installed tree
+# keeps working when moved or installed with `cmake --install --prefix` elsewhere: one
+# `..` per component of LIBDIR/pkgconfig (lib/x86_64-linux-gnu/pkgconfig needs three).
+if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
+  set(GIMBALCAL_PC_PREFIX "${CMAKE_INSTALL_PREFIX}")
+else()
+  file(RELATIVE_PATH _pc_up "/_/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/_")
+  string(REGEX REPLACE "/$" "" _pc_up "${_pc_up}")
+  set(GIMBALCAL_PC_PREFIX "\${pcfiledir}/${_pc_up}")
+endif()
+foreach(_dir LIBDIR INCLUDEDIR)
+  if(IS_ABSOLUTE "${CMAKE_INSTALL_${_dir}}")
+    set(GIMBALCAL_PC_${_dir} "${CMAKE_INSTALL_${_dir}}")
+  else()
+    set(GIMBALCAL_PC_${_dir} "\${prefix}/${CMAKE_INSTALL_${_dir}}")
+  endif()
+endforeach()
 foreach(_pc imucal gimbal)
   configure_file(${PROJECT_SOURCE_DIR}/cmake/gimbalcal-${_pc}.pc.in
     ${PROJECT_BINARY_DIR}/gimbalcal-${_pc}.pc @ONLY)
