@@ -10,9 +10,10 @@
 #
 # Every command is a case: OUT_DIR/NAME/ holds `cmd` (the command line), `stdout`, `stderr`,
 # `exit` (its exit code) and `files/`, the folder the command ran in, with every file it
-# wrote. Inputs are made here deterministically (imucal-synth with fixed seeds) or come
-# from tests/data/; a case reads another's files by relative path (`from NAME F`: ../../NAME/files/F),
-# so the paths a tool prints are the same in every recording. gimbal-ctl runs only
+# wrote. Inputs are made here deterministically (imucal-synth with fixed seeds, an awk
+# generator of static poses) or come from tests/data/; a case reads another's files by
+# relative path (`from NAME F`: ../../NAME/files/F), so the paths a tool prints are the
+# same in every recording. gimbal-ctl runs only
 # commands that need no real time (help, profile checks, upload --dry-run, zero); no
 # PTY, no motion. About 1 min on one core.
 #
@@ -106,6 +107,38 @@ run synth_static imucal-synth -o static.csv --constant-rate-deg-s 0,0 --duration
 run synth_waved imucal-synth --hand-waved -o waved.csv --truth-out truth.json --mount-deg 4
 run synth_temp imucal-synth -o t35.csv --duration-s 20 --seed 75 --truth-seed 7 --no-mag --temp-coefficients \
   --temperature-c 35
+# Static poses placed by hand, as imucal-fit static wants them (imucal-synth makes none):
+# 30 s at rest, then 18 poses of 3 s with 1.5 s turns between them; the accelerometer
+# and gyro of known scale and bias, Park-Miller noise (exact in awk's doubles).
+static_poses_awk='function rnd() { s = (s * 16807) % 2147483647; return s / 2147483647 }
+     function gauss() { return rnd() + rnd() + rnd() + rnd() - 2 }  # var 1/3
+     function emit(gx, gy, gz, wx, wy, wz) {
+       printf "%.3f %d %d %d %d %d %d\n", t, (gx * 9.80665) / 0.0012 + 41 + 6 * gauss(), (gy * 9.80665) / 0.00118 - 23 + 6 * gauss(),
+         (gz * 9.80665) / 0.00121 + 12 + 6 * gauss(), wx / 1.5e-4 + 15 + 3 * gauss(), wy / 1.52e-4 - 9 + 3 * gauss(),
+         wz / 1.49e-4 + 4 + 3 * gauss()
+       t += 0.01
+     }
+     BEGIN {
+       s = 7; t = 0; r = sqrt(0.5)
+       n = split("0 0 1;1 0 0;0 1 0;-1 0 0;0 -1 0;0 0 -1;" r " " r " 0;0 " r " " r ";" r " 0 " r ";-" r " " r " 0;0 -" r " " r ";-" r " 0 " r ";" r " -" r " 0;0 " r " -" r ";" r " 0 -" r ";-" r " -" r " 0;0 -" r " -" r ";-" r " 0 -" r, d, ";")
+       print "# t ax ay az gx gy gz: generated static poses (rest 30 s, then 18 poses of 3 s)"
+       split(d[1], p, " ")
+       for (i = 0; i < 3000; i++) emit(p[1], p[2], p[3], 0, 0, 0)
+       for (k = 2; k <= n; k++) {
+         split(d[k], q, " ")
+         cx = p[2] * q[3] - p[3] * q[2]; cy = p[3] * q[1] - p[1] * q[3]; cz = p[1] * q[2] - p[2] * q[1]
+         c = sqrt(cx * cx + cy * cy + cz * cz); dot = p[1] * q[1] + p[2] * q[2] + p[3] * q[3]
+         th = atan2(c, dot); cx /= c; cy /= c; cz /= c
+         ux = cy * p[3] - cz * p[2]; uy = cz * p[1] - cx * p[3]; uz = cx * p[2] - cy * p[1]  # n x p
+         for (i = 0; i < 150; i++) {
+           f = th * (i + 0.5) / 150; w = th / 1.5
+           emit(p[1] * cos(f) + ux * sin(f), p[2] * cos(f) + uy * sin(f), p[3] * cos(f) + uz * sin(f), -w * cx, -w * cy, -w * cz)
+         }
+         for (i = 0; i < 300; i++) emit(q[1], q[2], q[3], 0, 0, 0)
+         p[1] = q[1]; p[2] = q[2]; p[3] = q[3]
+       }
+     }'
+run static_poses awk "$static_poses_awk"
 run perturb imucal-perturb "$(from synth_run run.csv)" -o perturbed.csv --jitter-ms 0.2 --poll-hz 20 \
   --drop-percent 1 --duplicate-percent 1 --seed 2
 
@@ -133,6 +166,8 @@ run validate_json imucal-fit validate "$cal" "$(from synth_run_b run_b.csv)" --f
 run validate_report imucal-fit validate "$cal" "$(from synth_run_b run_b.csv)" --report report -q
 run apply imucal-fit apply "$cal" "$(from synth_run_b run_b.csv)" -o applied.csv
 run static_gimbal_run imucal-fit static "$(from synth_run run.csv)" --init-rest-s 5 -o static.json
+run static_poses_fit imucal-fit static ../../static_poses/stdout -o static.json
+run static_poses_json imucal-fit static ../../static_poses/stdout --no-gyro --min-poses 12 --format json -q
 run static_ferraris imucal-fit static "$data/imucal-ferraris/example_ferraris_session.csv" --columns 0,4,5,6,1,2,3 \
   --time-scale-s 0.009765625 -o static.json
 run noise imucal-fit noise "$(from synth_static static.csv)" --calibration "$cal" -o noise.json
