@@ -3,13 +3,16 @@
 # builds again with AddressSanitizer + UBSan and runs the tests there too; then a
 # small ThreadSanitizer build runs the threaded parts' tests (ctest label `threads`);
 # finally each libFuzzer target runs for a bounded time (scripts/fuzz.sh, clang 16; 4 × 25 s).
+# Between the first ctest and the sanitizers, the libraries alone are built as shared
+# objects and examples/consumer is built and run against them installed.
 # Prints the time of each stage at the end.
-# Usage: scripts/test.sh [--no-sanitize] [--no-tsan] [--no-fuzz] [--fuzz-seconds N]
+# Usage: scripts/test.sh [--no-shared] [--no-sanitize] [--no-tsan] [--no-fuzz] [--fuzz-seconds N]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-sanitize=1 tsan=1 fuzz=1 fuzz_secs=25
+shared=1 sanitize=1 tsan=1 fuzz=1 fuzz_secs=25
 while [[ $# -gt 0 ]]; do
   case $1 in
+    --no-shared) shared=0 ;;
     --no-sanitize) sanitize=0 ;;
     --no-tsan) tsan=0 ;;
     --no-fuzz) fuzz=0 ;;
@@ -34,6 +37,21 @@ scripts/build.sh build -DCMAKE_BUILD_TYPE=RelWithDebInfo -DGIMBALCAL_WERROR=ON
 stage_done "build (GCC, -Werror)"
 ctest --test-dir build --output-on-failure --parallel "$jobs" --timeout 600
 stage_done "ctest"
+
+if [[ $shared -eq 1 ]]; then
+  # A program linking the shared libraries sees only what they export (symbols are hidden
+  # by default): a public member without its export macro fails the consumer's link. The
+  # multiarch libdir checks the pkg-config files' relative prefix at depth three. -O0
+  # without debug info: this build checks links, not speed. Uncached on 2 cores at a load
+  # of 4: RelWithDebInfo 17 min (10.3 min CPU), -O0 8 min (6.8 min CPU); cached 17 s.
+  multiarch=$(c++ -print-multiarch 2>/dev/null || true)
+  cmake -S . -B build-shared -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG=-O0 -DGIMBALCAL_WERROR=ON -DBUILD_SHARED_LIBS=ON \
+    -DGIMBALCAL_BUILD_TESTS=OFF -DGIMBALCAL_BUILD_TOOLS=OFF -DGIMBALCAL_BUILD_EXAMPLES=OFF \
+    -DGIMBALCAL_BUILD_BENCHMARKS=OFF -DGIMBALCAL_BUILD_PYTHON=OFF "-DCMAKE_INSTALL_LIBDIR=lib/${multiarch:-multiarch}" >/dev/null
+  cmake --build build-shared --parallel "$jobs"
+  bash tests/install/consumer_test.sh build-shared examples/consumer
+  stage_done "shared libraries + consumer"
+fi
 
 # The sanitized builds leave the Python package out (-DGIMBALCAL_BUILD_PYTHON=OFF): a plain
 # python3 cannot load an extension built with -fsanitize.

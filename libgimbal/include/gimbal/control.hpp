@@ -96,8 +96,8 @@ struct RunSummary {
   TickStats timing;
   double elapsed_s = 0.0;
   bool safe_stop_done = false;
-  bool realtime = false;  // the loop ran under SCHED_FIFO
-  std::string brief() const;  // one line
+  bool realtime = false;                    // the loop ran under SCHED_FIFO
+  GIMBAL_EXPORT std::string brief() const;  // one line
 };
 
 // Not thread-safe: one thread drives a Controller. The Session may have its receiver

@@ -47,9 +47,9 @@ struct CalibrationBlob {
   std::vector<BlobSensor> sensors;  // ascending index, each at most once
   // Calibrated value of `raw` (counts) in float32, as the IMU computes it;
   // specific_force (m/s², at the gyro) only matters with a g-sensitivity.
-  static std::array<float, 3> apply(const BlobSensor& s, const std::array<float, 3>& raw,
-                                    const std::array<float, 3>& specific_force = {}) noexcept;
-  const BlobSensor* find(std::uint8_t index) const noexcept;
+  GIMBAL_EXPORT static std::array<float, 3> apply(const BlobSensor& s, const std::array<float, 3>& raw,
+                                                  const std::array<float, 3>& specific_force = {}) noexcept;
+  GIMBAL_EXPORT const BlobSensor* find(std::uint8_t index) const noexcept;
   friend bool operator==(const CalibrationBlob&, const CalibrationBlob&) = default;
 };
 

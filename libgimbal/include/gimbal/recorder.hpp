@@ -63,7 +63,7 @@ struct RecorderSummary {
   std::uint64_t gaps = 0;           // `# gap:` lines written
   std::filesystem::path csv_path;
   std::optional<std::filesystem::path> matlab_path;
-  std::string brief() const;        // "recorded N rows (S s) to FILE"
+  GIMBAL_EXPORT std::string brief() const;  // "recorded N rows (S s) to FILE"
 };
 
 // The row layout: standard_columns() order.

@@ -22,7 +22,7 @@ struct ImuSeries {
   std::vector<Eigen::Vector3d> accel_counts;  // raw accelerometer (any unit: counts or SI)
   std::vector<Eigen::Vector3d> gyro_counts;   // raw gyroscope; same length as t_s, or empty
   std::size_t size() const noexcept { return t_s.size(); }
-  double rate_hz() const;  // samples per second from the median step; 0 with < 2 samples
+  IMUCAL_EXPORT double rate_hz() const;  // samples per second from the median step; 0 with < 2 samples
 };
 
 // Which 0-based columns of a numeric table hold what. A negative gyro column means
