@@ -5,8 +5,8 @@
 #   scripts/golden.sh [BIN_DIR] OUT_DIR       record (BIN_DIR default build/bin; OUT_DIR new or empty)
 #   scripts/golden.sh --compare DIR_A DIR_B   diff two recordings; exit 1 on any difference
 #
-#   scripts/golden.sh build/bin /tmp/before && git checkout … && (build) &&
-#   scripts/golden.sh build/bin /tmp/after && scripts/golden.sh --compare /tmp/before /tmp/after
+#   scripts/golden.sh build/bin ../golden-before && git checkout … && (build) &&
+#   scripts/golden.sh build/bin ../golden-after && scripts/golden.sh --compare ../golden-before ../golden-after
 #
 # Every command is a case: OUT_DIR/NAME/ holds `cmd` (the command line), `stdout`, `stderr`,
 # `exit` (its exit code) and `files/`, the folder the command ran in, with every file it
