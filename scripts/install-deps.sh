@@ -6,7 +6,7 @@ set -euo pipefail
 
 pkgs=(cmake ninja-build g++ pkgconf
       libeigen3-dev libnlopt-cxx-dev libnlopt-dev nlohmann-json3-dev libfmt-dev libcli11-dev
-      libusb-1.0-0-dev linux-libc-dev
+      libusb-1.0-0-dev libudev-dev linux-libc-dev  # libudev: libusb's static link (pkg-config --static)
       libgtest-dev libgmock-dev libbenchmark-dev
       gnuplot-nox nettle-dev  # imucal-fit --report: figures (gnuplot) and SHA-256 of the inputs (nettle)
       python3 python3-dev pybind11-dev python3-pybind11 python3-numpy)  # the Python package gimbalcal
