@@ -1,7 +1,7 @@
 # Thin programs on both libraries: parse arguments → Options → library call → print.
 # Each tool is tools/<name>/ with its sources; the binary lands in build/bin/<name>.
 file(GLOB _tool_dirs LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
-add_library(gimbalcal_cli STATIC ${CMAKE_CURRENT_SOURCE_DIR}/common/cli.cpp)
+add_library(gimbalcal_cli STATIC ${CMAKE_CURRENT_SOURCE_DIR}/common/cli.cpp ${CMAKE_CURRENT_SOURCE_DIR}/common/gnuplot.cpp)
 target_include_directories(gimbalcal_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common)
 target_link_libraries(gimbalcal_cli PUBLIC GimbalCal::imucal CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
 target_compile_definitions(gimbalcal_cli PUBLIC GIMBALCAL_VERSION="${PROJECT_VERSION}")

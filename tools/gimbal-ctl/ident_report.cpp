@@ -1,11 +1,8 @@
 #include "ident_report.hpp"
 
-#include <fcntl.h>
-#include <sys/wait.h>
-#include <unistd.h>
-#include <cerrno>
+#include "gnuplot.hpp"
+
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string_view>
@@ -48,42 +45,6 @@ void write_model(std::ostream& o, const gimbal::RateLoopModel& m, double f0, dou
     prev = unwrap(prev, std::arg(h) * 180.0 / M_PI);
     o << fmt::format("{:.6g} {:.6g} {:.6g}\n", f, 20.0 * std::log10(std::abs(h)), prev);
   }
-}
-
-// The gnuplot executable on PATH, or empty.
-std::string find_gnuplot() {
-  const char* path = std::getenv("PATH");
-  if (!path) return {};
-  std::string_view p(path);
-  while (!p.empty()) {
-    const auto colon = p.find(':');
-    const fs::path candidate = fs::path(std::string(p.substr(0, colon))) / "gnuplot";
-    if (::access(candidate.c_str(), X_OK) == 0) return candidate.string();
-    if (colon == std::string_view::npos) break;
-    p.remove_prefix(colon + 1);
-  }
-  return {};
-}
-
-// `gnuplot render.gp` in dir (no shell: the folder's name is the user's), output to gnuplot.log.
-bool run_gnuplot(const std::string& exe, const fs::path& dir) {
-  const pid_t pid = ::fork();
-  if (pid < 0) return false;
-  if (pid == 0) {
-    if (::chdir(dir.c_str()) != 0) ::_exit(126);
-    const int fd = ::open("gnuplot.log", O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (fd >= 0) {
-      ::dup2(fd, 1);
-      ::dup2(fd, 2);
-      ::close(fd);
-    }
-    ::execl(exe.c_str(), "gnuplot", "render.gp", static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0)
-    if (errno != EINTR) return false;
-  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
 }
 
 }  // namespace
@@ -172,8 +133,8 @@ std::string write_ident_report(const std::string& dir_text, const std::vector<Id
     if (!r) return "cannot write render.gp";
   }
   std::string note;
-  if (const std::string exe = find_gnuplot(); !exe.empty()) {
-    if (!run_gnuplot(exe, dir)) return fmt::format("gnuplot failed (see {})", (dir / "gnuplot.log").string());
+  if (const std::string exe = cli::find_gnuplot(); !exe.empty()) {
+    if (auto r = cli::run_gnuplot(exe, dir); !r) return r.error().message;
   } else {
     note =
         "<p>gnuplot is not installed (Debian: apt-get install gnuplot-nox): render the figures with "

@@ -3,11 +3,10 @@
 
 #include "report.hpp"
 
-#include <fcntl.h>
+#include "gnuplot.hpp"
+
 #include <fmt/format.h>
 #include <nettle/sha2.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -553,46 +552,6 @@ imucal::Result<void> mag_figures(Builder& b, const ReportInput& in) {
            panels)});
 }
 
-// The gnuplot executable on PATH, or empty.
-std::string find_gnuplot() {
-  const char* path = std::getenv("PATH");
-  if (!path) return {};
-  std::string_view p(path);
-  while (!p.empty()) {
-    const auto colon = p.find(':');
-    const fs::path candidate = fs::path(std::string(p.substr(0, colon))) / "gnuplot";
-    if (::access(candidate.c_str(), X_OK) == 0) return candidate.string();
-    if (colon == std::string_view::npos) break;
-    p.remove_prefix(colon + 1);
-  }
-  return {};
-}
-
-imucal::Result<void> run_gnuplot(const std::string& exe, const fs::path& dir) {
-  const pid_t pid = ::fork();
-  if (pid < 0) return fail(Errc::io_error, "fork failed");
-  if (pid == 0) {
-    if (::chdir(dir.c_str()) != 0) ::_exit(126);
-    const int fd = ::open("gnuplot.log", O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (fd >= 0) {
-      ::dup2(fd, 1);
-      ::dup2(fd, 2);
-      ::close(fd);
-    }
-    ::execl(exe.c_str(), "gnuplot", "render.gp", static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0)
-    if (errno != EINTR) return fail(Errc::io_error, "waitpid failed");
-  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    std::string log = read_bytes(dir / "gnuplot.log");
-    if (log.size() > 600) log = "…" + log.substr(log.size() - 600);
-    return fail(Errc::invalid_data, fmt::format("gnuplot failed (see {}): {}", (dir / "gnuplot.log").string(), log));
-  }
-  return {};
-}
-
 std::string now_utc() {
   const std::time_t t = std::time(nullptr);
   std::tm tm{};
@@ -755,14 +714,14 @@ imucal::Result<ReportSummary> write_report(const std::filesystem::path& dir, con
     render += fmt::format("fmt = \"png\"; load \"{0}.gp\"; reset\nfmt = \"svg\"; load \"{0}.gp\"; reset\n", f.name);
   if (auto w = write_text(dir / "render.gp", render); !w) return std::unexpected(w.error());
 
-  const std::string exe = find_gnuplot();
+  const std::string exe = cli::find_gnuplot();
   if (exe.empty())
     return fail(Errc::unavailable,
                 fmt::format("gnuplot is not installed (Debian: apt-get install gnuplot-nox); the data and scripts "
                             "are in {}, render them with `gnuplot render.gp` there",
                             dir.string()));
   const auto start = std::chrono::steady_clock::now();
-  if (auto r = run_gnuplot(exe, dir); !r) return std::unexpected(r.error());
+  if (auto r = cli::run_gnuplot(exe, dir); !r) return std::unexpected(r.error());
   ReportSummary sum;
   sum.render_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
