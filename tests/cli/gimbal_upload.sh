@@ -70,9 +70,11 @@ check "--show: acc1 M(0,0) is the file's value rounded to float32 ($m00)" 0 $?
   --log "$tmp/cal_run.csv" >"$tmp/cal_run.txt" 2>&1
 check "manual --calibrated records" 0 $?
 expect_text "the log has the calibrated columns" "$tmp/cal_run.csv" ',gyr1_cal_x,gyr1_cal_y,gyr1_cal_z,acc1_cal_x,acc1_cal_y,acc1_cal_z$'
-"$bin/imucal-fit" apply -q "$tmp/cal.json" "$tmp/cal_run.csv" -o "$tmp/applied.csv" 2>"$tmp/apply_err.txt"
-check "imucal-fit apply of the recorded raw columns" 0 $?
-python3 - "$tmp/cal.json" "$tmp/cal_run.csv" "$tmp/applied.csv" >"$tmp/compare.txt" 2>&1 <<'PY'
+# The sanitizer builds of the threaded parts have no imucal-fit: the comparison needs it.
+if [[ -x "$bin/imucal-fit" ]]; then
+  "$bin/imucal-fit" apply -q "$tmp/cal.json" "$tmp/cal_run.csv" -o "$tmp/applied.csv" 2>"$tmp/apply_err.txt"
+  check "imucal-fit apply of the recorded raw columns" 0 $?
+  python3 - "$tmp/cal.json" "$tmp/cal_run.csv" "$tmp/applied.csv" >"$tmp/compare.txt" 2>&1 <<'PY'
 import csv, json, math, sys
 cal = json.load(open(sys.argv[1]))["sensors"]
 def rows(path):
@@ -98,8 +100,11 @@ for r in run:
 print(f"{n} samples compared, largest difference {worst:.2f} of the float32 bound")
 sys.exit(0 if n >= 400 and worst > 0 else 1)
 PY
-check "the IMU's calibrated gyr1 and acc1 equal imucal-fit apply to float32 precision" 0 $?
-cat "$tmp/compare.txt"
+  check "the IMU's calibrated gyr1 and acc1 equal imucal-fit apply to float32 precision" 0 $?
+  cat "$tmp/compare.txt"
+else
+  echo "skip: imucal-fit is not built here; the calibrated columns are not compared with apply"
+fi
 "$bin/gimbal-ctl" -d "$dev" --telemetry reduced manual --value 10 --time 0.2 --no-live-feed --calibrated --log "$tmp/red.csv" \
   >"$tmp/red.txt" 2>&1
 check "--calibrated in reduced telemetry exits 1" 1 $?
